@@ -1,0 +1,39 @@
+# g2a: two set-up-and-go commands (README): `make run` and `make test`.
+# Both create the pinned environment in .venv on first use (a few minutes) and reuse it afterwards.
+
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.g2a-installed
+CONFIG ?= config/config.yaml
+
+.PHONY: env run test lint lock clean-env
+
+env: $(STAMP)
+
+$(STAMP): environment.lock pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --disable-pip-version-check -r environment.lock
+	$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps -e .
+	@touch $@
+
+# The main job on the embedded default: generate the synthetic AirSim-like street and print its summary.
+run: env
+	@test -f data/synth/synth.json || $(BIN)/g2a synth --config $(CONFIG)
+	$(BIN)/g2a inspect synth --config $(CONFIG)
+
+test: env
+	$(BIN)/ruff check .
+	$(BIN)/python -m pytest
+
+lint: env
+	$(BIN)/ruff check .
+
+# Regenerate environment.lock from pyproject.toml (every runtime and test dependency, pinned).
+lock:
+	@test -x $(BIN)/pip-compile || $(BIN)/python -m pip install -q pip-tools==7.6.2
+	$(BIN)/pip-compile -q --extra test --strip-extras --allow-unsafe --no-emit-index-url --no-emit-find-links \
+		-o environment.lock pyproject.toml
+
+clean-env:
+	rm -rf $(VENV)

@@ -1,0 +1,82 @@
+# g2a configuration. The embedded default is the synthetic AirSim-like street (`synth`);
+# `airsim` and `airs` describe the real data sets for users who bring them (see README, "Data").
+results: results          # every output goes under results/<dataset>/
+device: auto              # auto (CUDA when present), cpu or cuda
+
+datasets:
+  synth:
+    layout: airsim        # written in exactly the AirSim-Drone layout, read by the same reader
+    root: data/synth
+    resolution: [96, 160] # training resolution (H, W)
+    classes: &airsim_classes [Plant, Building, Road, Sky, Car, Ground, Fence, Pole, Others]
+    ignore_index: 9
+    palette: &airsim_palette   # the public code's display colours, by class id
+      - [0, 255, 0]       # Plant: lime
+      - [128, 128, 128]   # Building: gray
+      - [255, 228, 196]   # Road: bisque
+      - [0, 0, 255]       # Sky: blue
+      - [255, 255, 0]     # Car: yellow
+      - [255, 192, 203]   # Ground: pink
+      - [255, 255, 255]   # Fence: white
+      - [165, 42, 42]     # Pole: brown
+      - [0, 255, 255]     # Others: cyan
+    heights: &airsim_heights
+      - {height: 1, sequence: car00}
+      - {height: 2, sequence: uav02}
+      - {height: 3, sequence: uav03}
+      - {height: 4, sequence: uav04}
+      - {height: 5, sequence: uav05}
+      - {height: 6, sequence: uav06}
+      - {height: 7, sequence: uav07}
+      - {height: 8, sequence: uav08}
+      - {height: 9, sequence: uav09}
+      - {height: 10, sequence: uav10}
+    test: &airsim_test {csv: test/uav_test2.csv}   # the paper's uav_random: another area, random heights 2-10 m
+    synth:                # options of `g2a synth` (the generator)
+      seed: 0
+      frames_per_height: 200
+      test_frames: 200
+      resolution: [96, 160]   # rendered size (H, W)
+      workers: 2
+
+  airsim:                 # AirSim-Drone (Hu et al.): put it at data/airsim (README, "Data")
+    layout: airsim
+    root: data/airsim
+    resolution: [216, 384]
+    classes: *airsim_classes
+    ignore_index: 9
+    palette: *airsim_palette
+    heights: *airsim_heights
+    test: *airsim_test
+
+  airs:                   # AIRs-Street (Hu et al.): put it at data/airs
+    layout: airs
+    root: data/airs
+    resolution: [270, 480]
+    classes: [Plant, Building, Road, Sky, Car, Sidewalk, Pedestrian, Motorcycle, Wall, Fence,
+              Traffic Sign, Traffic Light, Others]
+    ignore_index: 255
+    palette:
+      - [0, 255, 0]
+      - [128, 128, 128]
+      - [255, 228, 196]
+      - [0, 0, 255]
+      - [255, 255, 0]
+      - [244, 35, 232]
+      - [220, 20, 60]
+      - [0, 0, 230]
+      - [102, 102, 156]
+      - [255, 255, 255]
+      - [220, 220, 0]
+      - [250, 170, 30]
+      - [0, 255, 255]
+    heights:
+      - {height: 1, sequence: uav01}
+      - {height: 2, sequence: uav02}
+      - {height: 3, sequence: uav03}
+      - {height: 4, sequence: uav04}
+      - {height: 5, sequence: uav05}
+      - {height: 6, sequence: uav06}
+      - {height: 7, sequence: uav07}
+      - {height: 8, sequence: uav08}
+      - {height: 9, sequence: uav09}

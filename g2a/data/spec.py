@@ -1,0 +1,182 @@
+"""A data set as the config describes it: classes, palette, ordered heights and their frame lists.
+
+Layouts (`airsim`, `airs`) only supply the default CSV list names of each role; every name can be
+overridden per height in the config, so users with their own captures write one of these layouts.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from g2a.errors import ConfigError
+
+LAYOUTS = ("airsim", "airs")
+
+
+@dataclass(frozen=True)
+class FrameList:
+    """One CSV list of frames: the unit that `g2a prepare` turns into one HDF5 frame store."""
+
+    name: str  # store name, e.g. "uav02" or "uav02_test_gt"
+    csv: str  # path of the list, relative to the data set root
+    labelled: bool  # whether the list has a label column
+    base: str = ""  # folder (relative to root) that the list's paths are relative to; "" = root
+
+
+@dataclass(frozen=True)
+class HeightSpec:
+    """One flight height h_i: its sequence, the frames it trains on and the frames it is evaluated on."""
+
+    height: float
+    sequence: str
+    train: FrameList  # ground: labelled X_1; flight: unlabelled U_i (labels, if any, are never trained on)
+    eval: FrameList | None  # labelled evaluation frames (None for the ground height)
+
+
+@dataclass(frozen=True)
+class DatasetSpec:
+    """Everything g2a needs to know about a data set, built from one `datasets.<name>` config entry."""
+
+    name: str
+    root: Path
+    layout: str
+    classes: tuple[str, ...]
+    ignore_index: int
+    palette: tuple[tuple[int, int, int], ...]
+    resolution: tuple[int, int]  # training resolution (H, W)
+    heights: tuple[HeightSpec, ...]
+    test: FrameList | None = None
+    extra: dict[str, Any] = field(default_factory=dict, compare=False, hash=False)
+
+    @property
+    def num_classes(self) -> int:
+        return len(self.classes)
+
+    @property
+    def ground(self) -> HeightSpec:
+        return self.heights[0]
+
+    @property
+    def flight(self) -> tuple[HeightSpec, ...]:
+        return self.heights[1:]
+
+    def frame_lists(self) -> list[FrameList]:
+        """Every distinct frame list (train, eval, test), in height order; shared lists appear once."""
+        seen: dict[str, FrameList] = {}
+        candidates = [fl for h in self.heights for fl in (h.train, h.eval) if fl is not None]
+        if self.test is not None:
+            candidates.append(self.test)
+        for fl in candidates:
+            if fl.name in seen and seen[fl.name] != fl:
+                raise ConfigError(
+                    f"data set {self.name!r}: two different frame lists share the store name {fl.name!r}",
+                    fix="give the lists distinct CSV file names",
+                )
+            seen.setdefault(fl.name, fl)
+        return list(seen.values())
+
+    def frame_list(self, name: str) -> FrameList:
+        """The frame list whose store is called `name`."""
+        for fl in self.frame_lists():
+            if fl.name == name:
+                return fl
+        known = ", ".join(fl.name for fl in self.frame_lists())
+        raise ConfigError(f"data set {self.name!r} has no frame list {name!r} (known: {known})")
+
+    def height(self, value: float) -> HeightSpec:
+        """The height entry for `value` metres."""
+        for h in self.heights:
+            if h.height == value:
+                return h
+        raise ConfigError(f"data set {self.name!r} has no height {value:g} m")
+
+
+def _list(name_or_csv: str, labelled: bool, base: str = "") -> FrameList:
+    csv = name_or_csv if name_or_csv.endswith(".csv") else f"{name_or_csv}.csv"
+    return FrameList(name=Path(csv).stem, csv=csv, labelled=labelled, base=base)
+
+
+def _default_lists(layout: str, sequence: str, is_ground: bool) -> tuple[FrameList, FrameList | None]:
+    """The layout's default (train, eval) lists of one sequence, as the public data sets name them."""
+    if layout == "airsim":
+        # AirSim-Drone labels every frame: one two-column list per sequence serves training and evaluation.
+        listed = _list(sequence, labelled=True)
+        return listed, (None if is_ground else listed)
+    if is_ground:  # AIRs-Street: 117 labelled ground frames
+        return _list(f"{sequence}_labeled", labelled=True), None
+    return _list(sequence, labelled=False), _list(f"{sequence}_test_gt", labelled=True)
+
+
+def _frame_list_from_config(entry: Any, labelled: bool, where: str) -> FrameList:
+    if isinstance(entry, str):
+        return _list(entry, labelled)
+    if isinstance(entry, dict) and "csv" in entry:
+        fl = _list(entry["csv"], bool(entry.get("labelled", labelled)), str(entry.get("base", "")))
+        return FrameList(name=entry.get("name", fl.name), csv=fl.csv, labelled=fl.labelled, base=fl.base)
+    raise ConfigError(f"{where}: expected a CSV path or a mapping with 'csv'", fix="see config/config.yaml")
+
+
+def dataset_from_config(name: str, entry: dict[str, Any], base_dir: str | Path = ".") -> DatasetSpec:
+    """Build the DatasetSpec of `datasets.<name>`; relative roots resolve against `base_dir`."""
+    where = f"datasets.{name}"
+    layout = entry.get("layout")
+    if layout not in LAYOUTS:
+        raise ConfigError(f"{where}.layout is {layout!r}", fix=f"use one of {', '.join(LAYOUTS)}")
+    classes = tuple(entry["classes"])
+    palette = tuple(tuple(int(c) for c in rgb) for rgb in entry["palette"])
+    if len(palette) != len(classes):
+        raise ConfigError(
+            f"{where}.palette has {len(palette)} colours for {len(classes)} classes",
+            fix="give one RGB colour per class",
+        )
+    ignore_index = int(entry["ignore_index"])
+    if 0 <= ignore_index < len(classes):
+        raise ConfigError(
+            f"{where}.ignore_index {ignore_index} is a class id", fix=f"use a value >= {len(classes)}"
+        )
+    heights = []
+    for k, item in enumerate(entry["heights"]):
+        sequence = str(item["sequence"])
+        train, evaluation = _default_lists(layout, sequence, is_ground=(k == 0))
+        if "train" in item:
+            train = _frame_list_from_config(item["train"], labelled=(k == 0), where=f"{where}.heights[{k}].train")
+        if "eval" in item:
+            evaluation = _frame_list_from_config(item["eval"], labelled=True, where=f"{where}.heights[{k}].eval")
+        heights.append(HeightSpec(float(item["height"]), sequence, train, evaluation))
+    _check_heights(heights, where)
+    if not heights[0].train.labelled:
+        raise ConfigError(f"{where}.heights[0] (the ground view) must have a labelled list")
+    test = None
+    if entry.get("test"):
+        test = _frame_list_from_config(entry["test"], labelled=True, where=f"{where}.test")
+    root = Path(entry["root"])
+    if not root.is_absolute():
+        root = Path(base_dir) / root
+    resolution = tuple(int(v) for v in entry["resolution"])
+    return DatasetSpec(
+        name=name, root=root, layout=layout, classes=classes, ignore_index=ignore_index, palette=palette,
+        resolution=(resolution[0], resolution[1]), heights=tuple(heights), test=test,
+        extra={k: v for k, v in entry.items() if k not in _KNOWN_KEYS},
+    )
+
+
+_KNOWN_KEYS = {"layout", "root", "classes", "palette", "ignore_index", "heights", "test", "resolution"}
+
+
+def _check_heights(heights: list[HeightSpec], where: str) -> None:
+    values = [h.height for h in heights]
+    if len(values) < 2:
+        raise ConfigError(f"{where}.heights lists {len(values)} height(s)", fix="list the ground and >= 1 flight height")
+    duplicates = sorted({v for v in values if values.count(v) > 1})
+    if duplicates:
+        raise ConfigError(
+            f"{where}.heights lists height(s) {', '.join(f'{v:g} m' for v in duplicates)} more than once",
+            fix="give each height once",
+        )
+    if values != sorted(values):
+        raise ConfigError(
+            f"{where}.heights are out of order ({', '.join(f'{v:g}' for v in values)})",
+            fix="list heights from the ground view upwards",
+        )

@@ -1,0 +1,53 @@
+"""Where an output came from: code version, config hash and input hashes."""
+
+from __future__ import annotations
+
+import functools
+import json
+import subprocess
+from pathlib import Path
+from typing import Any
+
+from g2a import __version__
+from g2a.io import sha256_text
+
+_PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+@functools.cache
+def git_commit() -> str | None:
+    """The commit of the checkout g2a runs from (with '-dirty' if g2a/ has changes), or None."""
+    try:
+        top = subprocess.run(
+            ["git", "-C", str(_PACKAGE_DIR), "rev-parse", "--short=12", "HEAD"],
+            capture_output=True, text=True, check=True, timeout=5,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(_PACKAGE_DIR), "status", "--porcelain", "--", str(_PACKAGE_DIR)],
+            capture_output=True, text=True, check=True, timeout=5,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return f"{top}-dirty" if dirty else top
+
+
+def code_version() -> str:
+    """g2a's version, with the git commit when running from a checkout (e.g. '0.1.0+3f2a9c1d0e4b')."""
+    commit = git_commit()
+    return f"{__version__}+{commit}" if commit else __version__
+
+
+def config_hash(config: Any) -> str:
+    """A stable hash of a JSON-serialisable config fragment (key order does not matter)."""
+    return sha256_text(json.dumps(config, sort_keys=True, default=str))
+
+
+def provenance_attrs(*, kind: str, config: Any, inputs: dict[str, str]) -> dict[str, str]:
+    """The attributes every g2a output records: kind, code version, config (and its hash), input hashes."""
+    return {
+        "g2a_kind": kind,
+        "g2a_version": code_version(),
+        "config_json": json.dumps(config, sort_keys=True, default=str),
+        "config_sha256": config_hash(config),
+        "inputs_json": json.dumps(inputs, sort_keys=True),
+    }
