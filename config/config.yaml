@@ -80,3 +80,33 @@ datasets:
       - {height: 7, sequence: uav07}
       - {height: 8, sequence: uav08}
       - {height: 9, sequence: uav09}
+
+model:                    # DeepLabV3+ (segmentation_models_pytorch)
+  encoder: tu-mobilenetv3_small_100   # CPU default; config/paper.yaml uses resnet101
+  encoder_weights: null   # works offline; `imagenet` needs the network
+  weights_file: null      # or a local state dict / safetensors (whole model or encoder only)
+  output_stride: 16
+
+train:                    # every stage N_i (Algorithm 1); override one stage under `stages:`
+  iterations: 400
+  batch_labelled: 8       # (x, ŷ) from Ψ_i per iteration
+  batch_unlabelled: 8     # x_i from U_i per iteration (MixView)
+  lr: 0.01
+  momentum: 0.9
+  weight_decay: 1.0e-4
+  poly_power: 0.9
+  color_jitter: [0.5, 0.5, 0.5]
+  hflip: true
+  unlabelled_loss: mixview   # mixview (paper eq.), mixview_public (public code's variant), classmix, none
+  init: scratch           # scratch (paper) or warm (start N_i from N_{i-1})
+  seed: 0
+  checkpoint_every: 50    # iterations between resumable-state saves
+
+stages: {}                # e.g. {"1": {iterations: 800}} trains N_1 longer
+
+pseudolabel:
+  batch_size: 32
+  confidence: null        # e.g. 0.9: pixels below become ignore (beyond the paper; off by default)
+
+eval:
+  batch_size: 32

@@ -91,4 +91,157 @@ def run_inspect(args: argparse.Namespace) -> int:
     return 0
 
 
-REGISTRY = [register_synth, register_prepare, register_inspect]
+# --- shared by the training-side stages ---------------------------------------------------------------
+def _add_runtime(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--threads", type=int, default=2, help="torch CPU threads (= the job's cores)")
+    parser.add_argument("--device", help="auto, cpu or cuda (default: the config's device)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _runtime(args: argparse.Namespace, config: dict):
+    from g2a.device import resolve_device, set_threads
+
+    set_threads(args.threads)
+    return resolve_device(args.device or config.get("device", "auto"))
+
+
+# --- train ---------------------------------------------------------------------------------------------
+def register_train(sub: argparse._SubParsersAction, add_config: AddConfig) -> None:
+    p = sub.add_parser("train", help="train one stage N_i on labelled frames (Ψ_i) and unlabelled frames (U_i)")
+    add_config(p)
+    p.add_argument("--stage", required=True, help="stage name recorded in the checkpoint, e.g. N3 or ground_only")
+    p.add_argument("--index", type=int, help="stage index i: applies the config's stages.<i> overrides")
+    p.add_argument("--labelled", action="append", default=[], metavar="STORE[=SHARD]",
+                   help="frames with ground truth (STORE) or pseudo-labels (STORE=SHARD); repeatable")
+    p.add_argument("--unlabelled", action="append", default=[], metavar="STORE",
+                   help="unlabelled frames for MixView / ClassMix; repeatable")
+    p.add_argument("--init", help="checkpoint to start from (with train.init: warm)")
+    p.add_argument("--settings", default="{}", help="JSON overrides of the train settings (applied last)")
+    p.add_argument("--out", required=True, help="checkpoint to write")
+    p.add_argument("--curve", help="training-curve CSV (default: <out>.curve.csv)")
+    p.add_argument("--state", help="resumable state file (default: <out>.state beside it)")
+    _add_runtime(p)
+    p.set_defaults(func=run_train)
+
+
+def run_train(args: argparse.Namespace) -> int:
+    from g2a.config import load_config
+    from g2a.models import load_checkpoint
+    from g2a.train.inputs import LabelledSource, assemble
+    from g2a.train.settings import model_settings, stage_settings
+    from g2a.train.stage import StageJob, train_stage
+
+    config = load_config(args.config)
+    base = dict(config.get("train", {}))
+    if args.index is not None:
+        base.update(config.get("stages", {}).get(str(args.index), {}))
+    settings = stage_settings(base, **json.loads(args.settings))
+    device = _runtime(args, config)
+    assembled = assemble([LabelledSource.parse(s) for s in args.labelled], [Path(s) for s in args.unlabelled])
+    init_state = None
+    if args.init:
+        from g2a.io import sha256_file
+
+        init_state, _ = load_checkpoint(Path(args.init))
+        assembled.inputs["init"] = sha256_file(args.init)
+    out = Path(args.out)
+    dataset = config["datasets"].get(assembled.dataset, {})
+    job = StageJob(
+        checkpoint=out,
+        curve=Path(args.curve) if args.curve else out.with_suffix(".curve.csv"),
+        state=Path(args.state) if args.state else out.parent / f".{out.name}.state",
+        provenance={"stage": args.stage, "dataset": assembled.dataset, "num_classes": assembled.data.num_classes,
+                    "classes": list(dataset.get("classes", [])), "inputs": assembled.inputs},
+        init_state=init_state,
+        progress=not args.no_progress,
+    )
+    train_stage(assembled.data, settings, model_settings(config.get("model")), job, device)
+    print(f"wrote {job.checkpoint} and {job.curve}")
+    return 0
+
+
+# --- pseudolabel ---------------------------------------------------------------------------------------
+def register_pseudolabel(sub: argparse._SubParsersAction, add_config: AddConfig) -> None:
+    p = sub.add_parser("pseudolabel", help="label a frame store with a checkpoint (X_i = N_{i-1}(U_i))")
+    add_config(p)
+    p.add_argument("--checkpoint", required=True)
+    p.add_argument("--frames", required=True, help="frame store of the height to label")
+    p.add_argument("--height", type=float, required=True, help="height of those frames in metres")
+    p.add_argument("--out", required=True, help="label shard to write")
+    _add_runtime(p)
+    p.set_defaults(func=run_pseudolabel)
+
+
+def run_pseudolabel(args: argparse.Namespace) -> int:
+    from g2a.config import load_config
+    from g2a.pseudolabel import pseudolabel
+
+    config = load_config(args.config)
+    options = config.get("pseudolabel", {})
+    device = _runtime(args, config)
+    out = pseudolabel(Path(args.checkpoint), Path(args.frames), Path(args.out), height=args.height,
+                      device=device, batch_size=options.get("batch_size", 32),
+                      confidence=options.get("confidence"), progress=not args.no_progress)
+    print(f"wrote {out}")
+    return 0
+
+
+# --- eval ----------------------------------------------------------------------------------------------
+def register_eval(sub: argparse._SubParsersAction, add_config: AddConfig) -> None:
+    p = sub.add_parser("eval", help="evaluate a checkpoint on labelled frame stores -> CSV (a row per sequence)")
+    add_config(p)
+    p.add_argument("--checkpoint", required=True)
+    p.add_argument("--target", action="append", required=True, metavar="SEQUENCE:HEIGHT:STORE",
+                   help="a labelled frame store and its height ('nan' for random heights); repeatable")
+    p.add_argument("--model-name", help="model column of the CSV (default: the checkpoint's stem)")
+    p.add_argument("--out", required=True, help="CSV to write")
+    _add_runtime(p)
+    p.set_defaults(func=run_eval)
+
+
+def run_eval(args: argparse.Namespace) -> int:
+    from g2a.config import load_config
+    from g2a.evaluate import EvalTarget, evaluate, write_eval_csv
+
+    config = load_config(args.config)
+    device = _runtime(args, config)
+    targets = []
+    for text in args.target:
+        sequence, height, store = text.split(":", 2)
+        targets.append(EvalTarget(sequence, float(height), Path(store)))
+    checkpoint = Path(args.checkpoint)
+    rows = evaluate(checkpoint, targets, device=device, batch_size=config.get("eval", {}).get("batch_size", 32),
+                    progress=not args.no_progress)
+    write_eval_csv(Path(args.out), rows, checkpoint, args.model_name or checkpoint.stem)
+    for row in rows:
+        print(f"{row['sequence']:>10}  {row['height']:>5}  mIoU {row['miou']:.4f}")
+    return 0
+
+
+# --- plot --------------------------------------------------------------------------------------------
+def register_plot(sub: argparse._SubParsersAction, add_config: AddConfig) -> None:
+    p = sub.add_parser("plot", help="mIoU-vs-height plot and summary table of eval CSVs")
+    p.add_argument("--eval", action="append", required=True, metavar="NAME=CSV",
+                   help="a model's eval CSV; the first is the baseline of the RAI column; repeatable")
+    p.add_argument("--plot", required=True, help="PNG to write")
+    p.add_argument("--table", required=True, help="summary CSV to write")
+    p.set_defaults(func=run_plot)
+
+
+def run_plot(args: argparse.Namespace) -> int:
+    from g2a.report import plot_miou_vs_height, summary_table, write_table
+
+    evals = {}
+    for text in args.eval:
+        name, _, path = text.partition("=")
+        evals[name] = Path(path)
+    table = summary_table(evals)
+    write_table(Path(args.table), table)
+    plot_miou_vs_height(evals, Path(args.plot))
+    for row in table:
+        print(row)
+    return 0
+
+
+REGISTRY = [register_synth, register_prepare, register_inspect, register_pseudolabel, register_train, register_eval,
+            register_plot]

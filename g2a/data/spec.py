@@ -168,7 +168,8 @@ _KNOWN_KEYS = {"layout", "root", "classes", "palette", "ignore_index", "heights"
 def _check_heights(heights: list[HeightSpec], where: str) -> None:
     values = [h.height for h in heights]
     if len(values) < 2:
-        raise ConfigError(f"{where}.heights lists {len(values)} height(s)", fix="list the ground and >= 1 flight height")
+        raise ConfigError(f"{where}.heights lists {len(values)} height(s)",
+                          fix="list the ground and at least one flight height")
     duplicates = sorted({v for v in values if values.count(v) > 1})
     if duplicates:
         raise ConfigError(

@@ -1,0 +1,30 @@
+# g2a: progressive self-distillation for ground-to-aerial perception, as a cached, resumable workflow.
+#   snakemake --cores 2 results/synth/eval_N10.csv     (the chain up to N_10 on the synthetic default)
+#   snakemake --cores 2                                 (everything in `rule all`, plus the report inputs)
+from snakemake.utils import min_version, validate
+
+min_version("9.0")
+
+
+configfile: "config/config.yaml"
+
+
+validate(config, "workflow/schemas/config.schema.json")
+
+
+wildcard_constraints:
+    dataset="[A-Za-z0-9_-]+",
+    frame_list="[A-Za-z0-9_.-]+",
+
+
+include: "workflow/rules/common.smk"
+include: "workflow/rules/data.smk"
+include: "workflow/rules/chain.smk"
+include: "workflow/rules/report.smk"
+
+
+rule all:
+    input:
+        [f"results/{name}/eval_N{n}.csv" for name, n in DEFAULT_TARGETS],
+        [f"results/{name}/report/miou_vs_height.png" for name, _ in DEFAULT_TARGETS],
+    default_target: True

@@ -1,0 +1,172 @@
+"""Decode and validate one image or label file: every defect becomes a DataError naming the file and the fix.
+
+Images must be 8-bit RGB (RGBA with a fully opaque alpha channel is accepted); labels must be single-channel
+maps of class ids ('L', 'P' whose indices are the ids, or 16/32-bit integer maps with values below 256).
+Images are resized bilinearly, labels with nearest neighbour, to the training resolution (H, W).
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from g2a.errors import DataError
+
+LABEL_MODES = ("L", "P", "I;16", "I;16L", "I;16B", "I;16N", "I")
+_DECODE_ERRORS = (OSError, SyntaxError, ValueError, EOFError, Image.DecompressionBombError)
+_MAX_LISTED = 10
+
+
+def _open(path: Path, data: bytes | None, what: str) -> Image.Image:
+    """Open and fully decode a file (or its bytes, already read); unreadable files raise DataError."""
+    path = Path(path)
+    if data is None and not path.is_file():
+        raise DataError(f"{what} file not found", path=path,
+                        fix="restore the file or remove it from the list")
+    try:
+        with Image.open(io.BytesIO(data) if data is not None else path) as image:
+            image.load()
+            return image
+    except _DECODE_ERRORS as error:
+        raise DataError(
+            f"cannot decode the {what} ({error})", path=path,
+            fix="replace the file with an intact copy (it is corrupt, truncated or not an image)",
+        ) from None
+
+
+def _describe(mode: str) -> str:
+    """A mode with a word on what it is, for messages."""
+    words = (("L", "grayscale"), ("LA", "grayscale with alpha"), ("P", "palette"), ("RGBA", "with alpha"),
+             ("1", "1-bit"), ("CMYK", "CMYK"), ("I;16", "16-bit"), ("I", "32-bit integer"), ("F", "float"))
+    word = next((w for m, w in words if m == mode), "")
+    return f"mode {mode!r}" + (f" ({word})" if word else "")
+
+
+def _as_rgb(image: Image.Image, path: Path) -> Image.Image:
+    """The image as RGB: RGB as is, RGBA only if fully opaque; anything else raises DataError."""
+    if image.mode == "RGB":
+        return image
+    if image.mode == "RGBA":
+        alpha = np.asarray(image.getchannel("A"))
+        if alpha.min() == 255:
+            return image.convert("RGB")
+        raise DataError("expected an RGB image, got RGBA with transparent pixels", path=path,
+                        fix="save the image as 8-bit RGB without transparency")
+    raise DataError(f"expected an RGB image, got {_describe(image.mode)}", path=path,
+                    fix="save the image as 8-bit RGB (is an image listed where a label belongs?)")
+
+
+def image_size(path: str | Path) -> tuple[int, int]:
+    """(H, W) of an image file from its header, without decoding the pixels."""
+    path = Path(path)
+    try:
+        with Image.open(path) as image:
+            width, height = image.size
+    except _DECODE_ERRORS as error:
+        raise DataError(f"cannot read the image header ({error})", path=path,
+                        fix="replace the file with an intact copy") from None
+    return height, width
+
+
+def decode_image(path: str | Path, data: bytes | None = None) -> np.ndarray:
+    """The image at its stored size as an (H, W, 3) uint8 array."""
+    path = Path(path)
+    return np.asarray(_as_rgb(_open(path, data, "image"), path), dtype=np.uint8).copy()
+
+
+def decode_label(
+    path: str | Path, num_classes: int, ignore_index: int, data: bytes | None = None
+) -> np.ndarray:
+    """The label map at its stored size as an (H, W) uint8 array of class ids or the ignore index."""
+    path = Path(path)
+    image = _open(path, data, "label")
+    if image.mode not in LABEL_MODES:
+        hint = " (a colour-coded label?)" if image.mode in ("RGB", "RGBA") else ""
+        raise DataError(
+            f"expected a single-channel label map of class ids, got {_describe(image.mode)}{hint}", path=path,
+            fix=f"save labels as 8-bit single-channel PNGs of class ids 0..{num_classes - 1} "
+            f"(ignore {ignore_index})",
+        )
+    values = np.asarray(image)
+    check_label_values(values, num_classes, ignore_index, path)
+    return values.astype(np.uint8, copy=False).copy()
+
+
+def check_label_values(values: np.ndarray, num_classes: int, ignore_index: int, path: Path) -> None:
+    """Raise DataError listing the values that are neither a class id nor the ignore index."""
+    if values.dtype == np.uint8:
+        present = np.flatnonzero(np.bincount(values.ravel(), minlength=256))
+    else:
+        present = np.unique(values)
+    bad = [int(v) for v in present if not (0 <= v < num_classes or v == ignore_index)]
+    if bad:
+        shown = ", ".join(str(v) for v in bad[:_MAX_LISTED]) + (", ..." if len(bad) > _MAX_LISTED else "")
+        raise DataError(
+            f"label values {shown} are neither class ids 0..{num_classes - 1} nor the ignore index "
+            f"{ignore_index}",
+            path=path,
+            fix="relabel those pixels, or correct `classes`/`ignore_index` of the data set in the config",
+        )
+
+
+def resize_image(image: np.ndarray, size_hw: tuple[int, int]) -> np.ndarray:
+    """Bilinear resize of an (H, W, 3) uint8 image to (H', W')."""
+    height, width = size_hw
+    if image.shape[:2] == (height, width):
+        return image
+    resized = Image.fromarray(image).resize((width, height), Image.Resampling.BILINEAR)
+    return np.asarray(resized, dtype=np.uint8).copy()
+
+
+def resize_label(label: np.ndarray, size_hw: tuple[int, int]) -> np.ndarray:
+    """Nearest-neighbour resize of an (H, W) uint8 label map to (H', W')."""
+    height, width = size_hw
+    if label.shape == (height, width):
+        return label
+    resized = Image.fromarray(label).resize((width, height), Image.Resampling.NEAREST)
+    return np.asarray(resized, dtype=np.uint8).copy()
+
+
+def check_same_size(
+    image_hw: tuple[int, int], label_hw: tuple[int, int], image: Path | None, label: Path
+) -> None:
+    """Raise DataError if a label map and its image differ in size (before any resizing)."""
+    if tuple(image_hw) != tuple(label_hw):
+        which = f"its image {image}" if image is not None else "its image"
+        raise DataError(
+            f"label is {label_hw[1]}x{label_hw[0]} px but {which} is {image_hw[1]}x{image_hw[0]} px",
+            path=label,
+            fix="pair each image with its own label map of the same size",
+        )
+
+
+def load_image(path: str | Path, size_hw: tuple[int, int], *, data: bytes | None = None) -> np.ndarray:
+    """Decode, validate and bilinearly resize an RGB image to an (H, W, 3) uint8 array."""
+    return resize_image(decode_image(path, data), size_hw)
+
+
+def load_label(
+    path: str | Path, size_hw: tuple[int, int], num_classes: int, ignore_index: int, *,
+    image_hw: tuple[int, int] | None = None, data: bytes | None = None,
+) -> np.ndarray:
+    """Decode, validate and nearest-resize a label map to (H, W) uint8; `image_hw` checks its image's size."""
+    label = decode_label(path, num_classes, ignore_index, data)
+    if image_hw is not None:
+        check_same_size(image_hw, label.shape[:2], None, Path(path))
+    return resize_label(label, size_hw)
+
+
+def load_pair(
+    image_path: Path, label_path: Path | None, size_hw: tuple[int, int], num_classes: int, ignore_index: int,
+    *, image_data: bytes | None = None, label_data: bytes | None = None,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Decode, validate (including equal sizes) and resize one frame: (image, label or None)."""
+    image = decode_image(image_path, image_data)
+    if label_path is None:
+        return resize_image(image, size_hw), None
+    label = decode_label(label_path, num_classes, ignore_index, label_data)
+    check_same_size(image.shape[:2], label.shape, Path(image_path), Path(label_path))
+    return resize_image(image, size_hw), resize_label(label, size_hw)

@@ -1,0 +1,140 @@
+"""Read the CSV frame lists of the AirSim-Drone and AIRs-Street layouts into FrameRefs.
+
+A list has no header and one row per frame: the image path, then (for a labelled list) the label path.
+Paths are relative to the data set root; where a path is not found there, the list's `base` folder and
+then the list's own folder are tried (the public AirSim test list, `test/uav_test2.csv`, is relative to
+`test/`). Absolute paths are used as they are.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+from g2a.data.spec import DatasetSpec, FrameList
+from g2a.errors import DataError
+
+DATA_FIX = (
+    "put the data set there (README, \"Data\") or point `root` in the config at it; "
+    "the synthetic default (`g2a synth`) needs no download"
+)
+
+
+@dataclass(frozen=True)
+class FrameRef:
+    """One frame of a list: resolved image and label files, and the image path as the CSV lists it."""
+
+    image: Path
+    label: Path | None
+    listed: str
+    row: int = 0  # 1-based row number in the CSV
+
+
+def check_root(spec: DatasetSpec) -> Path:
+    """The data set root, or a DataError saying where to put the data set."""
+    root = Path(spec.root)
+    if not root.is_dir():
+        raise DataError(f"data set {spec.name!r}: root folder does not exist", path=root, fix=DATA_FIX)
+    return root
+
+
+def csv_path(spec: DatasetSpec, fl: FrameList) -> Path:
+    """Where the CSV of a frame list lies."""
+    return Path(spec.root) / fl.csv
+
+
+def read_frame_list(spec: DatasetSpec, fl: FrameList) -> list[FrameRef]:
+    """Parse and check one frame list: every row resolves to existing files; an empty list is an error."""
+    root = check_root(spec)
+    path = csv_path(spec, fl)
+    if not path.is_file():
+        raise DataError(
+            f"frame list {fl.name!r} of data set {spec.name!r} not found",
+            path=path,
+            fix=f"check that the {spec.layout} layout's lists are under {root} (README, \"Data\") "
+            "or name the CSV in the config",
+        )
+    rows = _read_rows(path)
+    if not rows:
+        raise DataError(
+            f"frame list {fl.name!r} is empty (no frames)",
+            path=path,
+            fix="list one frame per row (image path, then label path) or remove the sequence from the config",
+        )
+    bases = _search_folders(root, fl, path)
+    return [_frame_ref(fl, path, number, cells, bases) for number, cells in rows]
+
+
+def _read_rows(path: Path) -> list[tuple[int, list[str]]]:
+    """(row number, stripped cells) of every non-blank row of a CSV file."""
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as handle:
+            lines = list(csv.reader(handle))
+    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        raise DataError(f"cannot read the frame list ({error})", path=path,
+                        fix="write it as a UTF-8 CSV without header") from None
+    rows = []
+    for number, cells in enumerate(lines, start=1):
+        cells = [cell.strip() for cell in cells]
+        while cells and not cells[-1]:
+            cells.pop()
+        if cells:
+            rows.append((number, cells))
+    return rows
+
+
+def _search_folders(root: Path, fl: FrameList, csv_file: Path) -> list[Path]:
+    """Folders a relative path of the list may be relative to, in the order they are tried."""
+    folders = [root]
+    for extra in (root / fl.base if fl.base else None, csv_file.parent):
+        if extra is not None and extra not in folders:
+            folders.append(extra)
+    return folders
+
+
+def _frame_ref(fl: FrameList, csv_file: Path, number: int, cells: list[str], bases: list[Path]) -> FrameRef:
+    """The FrameRef of one CSV row, or a DataError naming the list, the row and what is wrong."""
+    wanted = "2 columns (image, label)" if fl.labelled else "1 column (image) or 2 (image, label)"
+    if len(cells) > 2 or (fl.labelled and len(cells) != 2) or any(not cell for cell in cells):
+        raise DataError(
+            f"row {number} has {len(cells)} column(s) {cells!r}; "
+            f"a {'labelled' if fl.labelled else 'unlabelled'} list needs {wanted}",
+            path=csv_file,
+            fix="write one frame per row without header"
+            + (", or mark an image-only list `labelled: false` in the config" if fl.labelled else ""),
+        )
+    image = _resolve(cells[0], bases, csv_file, number, "image")
+    label = _resolve(cells[1], bases, csv_file, number, "label") if fl.labelled else None
+    return FrameRef(image=image, label=label, listed=cells[0], row=number)
+
+
+def _resolve(listed: str, bases: list[Path], csv_file: Path, number: int, kind: str) -> Path:
+    """The existing file a listed path names, trying each base folder in turn."""
+    candidates = [Path(listed)] if Path(listed).is_absolute() else [base / listed for base in bases]
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    missing_dir = _missing_folder(candidates)
+    detail = f"; folder {missing_dir} does not exist" if missing_dir is not None else ""
+    absolute = Path(listed).is_absolute()
+    looked = "an absolute path" if absolute else "looked under " + ", ".join(map(str, bases))
+    hint = " (lists have no header row)" if number == 1 else ""
+    raise DataError(
+        f"row {number}: {kind} file {listed!r} not found ({looked}){detail}{hint}",
+        path=csv_file,
+        fix="restore the file (is the sequence folder complete?) or remove the row from the list",
+    )
+
+
+def _missing_folder(candidates: list[Path]) -> Path | None:
+    """First missing folder of the candidate that gets furthest; None if some candidate's folder exists."""
+    best: Path | None = None
+    best_depth = -1
+    for candidate in candidates:
+        missing = next((p for p in reversed(candidate.parents) if not p.exists()), None)
+        if missing is None:
+            return None
+        if len(missing.parts) > best_depth:
+            best, best_depth = missing, len(missing.parts)
+    return best

@@ -1,0 +1,87 @@
+"""`g2a prepare`: decode, validate and resize one CSV frame list into an HDF5 frame store."""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from g2a.data.images import load_pair
+from g2a.data.layouts import FrameRef, csv_path, read_frame_list
+from g2a.data.spec import DatasetSpec, FrameList
+from g2a.data.store import write_frame_store
+from g2a.errors import DataError
+from g2a.provenance import code_version
+
+
+class SourceHash:
+    """source_sha256: SHA-256 over the hex SHA-256 of the CSV's bytes, then of each listed file, in order."""
+
+    def __init__(self) -> None:
+        self._digest = hashlib.sha256()
+
+    def add(self, data: bytes) -> None:
+        self._digest.update(hashlib.sha256(data).hexdigest().encode())
+
+    def hexdigest(self) -> str:
+        return self._digest.hexdigest()
+
+
+def prepare_list(spec: DatasetSpec, fl: FrameList, out_path: Path, progress: bool = True) -> Path:
+    """Write the frame store of list `fl` to `out_path` (atomically); every frame is decoded once."""
+    refs = read_frame_list(spec, fl)
+    csv_file = csv_path(spec, fl)
+    source = SourceHash()
+    source.add(_read_bytes(csv_file))
+
+    def attrs() -> dict[str, Any]:
+        return {
+            "dataset": spec.name,
+            "list": fl.name,
+            "source_root": str(spec.root),
+            "source_csv": fl.csv,
+            "num_classes": spec.num_classes,
+            "ignore_index": spec.ignore_index,
+            "source_sha256": source.hexdigest(),
+            "g2a_version": code_version(),
+        }
+
+    samples = _samples(spec, fl, refs, source, progress)
+    return write_frame_store(Path(out_path), [ref.listed for ref in refs], samples,
+                             resolution=spec.resolution, labelled=fl.labelled, attrs=attrs)
+
+
+def _samples(
+    spec: DatasetSpec, fl: FrameList, refs: list[FrameRef], source: SourceHash, progress: bool
+) -> Iterator[tuple[np.ndarray, np.ndarray | None]]:
+    """Decode each frame once (hashing its bytes on the way), with a progress bar on a terminal."""
+    with tqdm(total=len(refs), desc=f"prepare {spec.name}/{fl.name}", unit="frame",
+              disable=None if progress else True, leave=False) as bar:
+        for ref in refs:
+            image_data = _read_bytes(ref.image)
+            source.add(image_data)
+            label_data = None
+            if ref.label is not None:
+                label_data = _read_bytes(ref.label)
+                source.add(label_data)
+            try:
+                pair = load_pair(ref.image, ref.label, spec.resolution, spec.num_classes, spec.ignore_index,
+                                 image_data=image_data, label_data=label_data)
+            except DataError as error:
+                raise DataError(f"{error.message} (row {ref.row} of {fl.csv})", path=error.path,
+                                fix=error.fix) from None
+            yield pair
+            bar.update(1)
+
+
+def _read_bytes(path: Path) -> bytes:
+    """A file's bytes, or a DataError naming it."""
+    try:
+        return Path(path).read_bytes()
+    except OSError as error:
+        raise DataError(f"cannot read the file ({error.strerror or error})", path=path,
+                        fix="check that it exists and is readable") from None

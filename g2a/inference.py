@@ -1,0 +1,44 @@
+"""Batched inference of a trained stage: rebuild its model from a checkpoint, predict frames."""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from g2a.augment import normalize, to_float
+from g2a.models import build_model, forward_padded, load_checkpoint
+from g2a.train.settings import model_settings
+
+
+def checkpoint_config(provenance: dict[str, Any]) -> dict[str, Any]:
+    """The config fragment a checkpoint was trained with."""
+    return json.loads(provenance.get("config_json", "{}"))
+
+
+def model_from_checkpoint(path: Path, device: torch.device) -> tuple[nn.Module, dict[str, Any]]:
+    """The eval-mode model stored in a g2a checkpoint, and the checkpoint's provenance."""
+    state, provenance = load_checkpoint(path)
+    settings = model_settings(checkpoint_config(provenance).get("model"))
+    # the stored weights replace any initial weights: build without reading weights files again
+    model = build_model(int(provenance["num_classes"]), encoder=settings.encoder, encoder_weights=None,
+                        output_stride=settings.output_stride)
+    model.load_state_dict(state)
+    model = model.to(device).eval()
+    return model, provenance
+
+
+@torch.inference_mode()
+def predict_batches(model: nn.Module, images_u8: np.ndarray, batch_size: int,
+                    device: torch.device) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    """Yield (argmax labels uint8, max softmax probability float32) for consecutive batches of frames."""
+    for start in range(0, images_u8.shape[0], batch_size):
+        batch = torch.from_numpy(np.ascontiguousarray(images_u8[start:start + batch_size]))
+        logits = forward_padded(model, normalize(to_float(batch).to(device)))
+        confidence, labels = logits.float().softmax(dim=1).max(dim=1)
+        yield labels.to(torch.uint8).cpu().numpy(), confidence.cpu().numpy()

@@ -1,0 +1,69 @@
+"""Tables and plots of evaluation CSVs: mIoU against height, mean/std over heights, RAI."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+from g2a.io import atomic_path
+from g2a.metrics import rai
+
+
+def read_eval_csv(path: Path) -> list[dict[str, str]]:
+    """Rows of an eval CSV (its `#` provenance line skipped)."""
+    with open(path, newline="") as handle:
+        return list(csv.DictReader(line for line in handle if not line.startswith("#")))
+
+
+def miou_by_sequence(rows: list[dict[str, str]]) -> dict[str, tuple[float, float]]:
+    """sequence -> (height, mIoU)."""
+    return {r["sequence"]: (float(r["height"]), float(r["miou"])) for r in rows}
+
+
+def summary_table(evals: dict[str, Path]) -> list[dict[str, object]]:
+    """A row per model: mIoU per sequence, mean and std over the flight heights, mean RAI vs the first model."""
+    results = {name: miou_by_sequence(read_eval_csv(path)) for name, path in evals.items()}
+    baseline_name = next(iter(results))
+    baseline = results[baseline_name]
+    table = []
+    for name, values in results.items():
+        row: dict[str, object] = {"model": name}
+        flight = [m for h, m in values.values() if not math.isnan(h)]
+        row.update({seq: round(m, 4) for seq, (_, m) in values.items()})
+        row["mean"] = round(float(np.mean(flight)), 4)
+        row["std"] = round(float(np.std(flight)), 4)
+        rais = [rai(m, baseline[s][1]) for s, (h, m) in values.items() if not math.isnan(h) and s in baseline]
+        row[f"mean_rai_vs_{baseline_name}"] = round(float(np.mean(rais)), 4)
+        table.append(row)
+    return table
+
+
+def write_table(path: Path, table: list[dict[str, object]]) -> None:
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(table[0]))
+        writer.writeheader()
+        writer.writerows(table)
+
+
+def plot_miou_vs_height(evals: dict[str, Path], out: Path) -> None:
+    """One line per model: mIoU of each flight height (the random-height test sequence is left out)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figure, axis = plt.subplots(figsize=(6, 4), dpi=120)
+    for name, path in evals.items():
+        points = sorted((h, m) for h, m in miou_by_sequence(read_eval_csv(path)).values() if not math.isnan(h))
+        axis.plot([p[0] for p in points], [p[1] for p in points], marker="o", label=name)
+    axis.set_xlabel("flight height (m)")
+    axis.set_ylabel("mIoU")
+    axis.grid(alpha=0.3)
+    axis.legend()
+    figure.tight_layout()
+    with atomic_path(out) as tmp:
+        figure.savefig(tmp, format="png")
+    plt.close(figure)

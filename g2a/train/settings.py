@@ -1,0 +1,87 @@
+"""Hyperparameters of one training stage, as one typed record built from the config."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any
+
+from g2a.errors import ConfigError
+
+UNLABELLED_LOSSES = ("mixview", "mixview_public", "classmix", "none")
+INITS = ("scratch", "warm")
+
+
+@dataclass(frozen=True)
+class ModelSettings:
+    """The segmentation network (DeepLabV3+) and its initial weights."""
+
+    encoder: str = "tu-mobilenetv3_small_100"
+    encoder_weights: str | None = None  # None works offline; "imagenet" needs the network
+    weights_file: str | None = None  # local state dict / safetensors (whole model or encoder)
+    output_stride: int = 16
+
+
+@dataclass(frozen=True)
+class StageSettings:
+    """Everything that decides what one stage's training computes (its hash keys the checkpoint)."""
+
+    iterations: int = 400
+    batch_labelled: int = 8
+    batch_unlabelled: int = 8
+    lr: float = 0.01
+    momentum: float = 0.9
+    weight_decay: float = 1e-4
+    poly_power: float = 0.9
+    color_jitter: tuple[float, float, float] = (0.5, 0.5, 0.5)
+    hflip: bool = True
+    unlabelled_loss: str = "mixview"  # mixview (paper eq.), mixview_public (public code), classmix, none
+    init: str = "scratch"  # scratch (paper) or warm (start from N_{i-1})
+    ema_decay: float = 0.99  # ClassMix teacher
+    confidence: float = 0.968  # ClassMix: pixels whose teacher confidence counts toward the weight
+    seed: int = 0
+    checkpoint_every: int = 50  # iterations between resumable-state saves
+
+    def __post_init__(self) -> None:
+        if self.unlabelled_loss not in UNLABELLED_LOSSES:
+            raise ConfigError(f"train.unlabelled_loss is {self.unlabelled_loss!r}",
+                              fix=f"use one of {', '.join(UNLABELLED_LOSSES)}")
+        if self.init not in INITS:
+            raise ConfigError(f"train.init is {self.init!r}", fix=f"use one of {', '.join(INITS)}")
+        for key in ("iterations", "batch_labelled", "checkpoint_every"):
+            if getattr(self, key) < 1:
+                raise ConfigError(f"train.{key} must be at least 1 (got {getattr(self, key)})")
+        if self.lr <= 0:
+            raise ConfigError(f"train.lr must be positive (got {self.lr})")
+        if self.unlabelled_loss != "none" and self.batch_unlabelled < 1:
+            raise ConfigError("train.batch_unlabelled must be at least 1 when an unlabelled loss is used")
+
+    @property
+    def uses_unlabelled(self) -> bool:
+        return self.unlabelled_loss != "none"
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+def _build(cls: type, values: dict[str, Any], where: str) -> Any:
+    names = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(values) - names)
+    if unknown:
+        raise ConfigError(f"unknown key(s) {', '.join(f'{where}.{k}' for k in unknown)}",
+                          fix=f"known keys: {', '.join(sorted(names))}")
+    values = dict(values)
+    if "color_jitter" in values:
+        values["color_jitter"] = tuple(float(v) for v in values["color_jitter"])
+    return cls(**values)
+
+
+def model_settings(values: dict[str, Any] | None) -> ModelSettings:
+    """ModelSettings from the config's `model:` mapping."""
+    return _build(ModelSettings, values or {}, "model")
+
+
+def stage_settings(values: dict[str, Any] | None, **overrides: Any) -> StageSettings:
+    """StageSettings from a `train:`-shaped mapping, with keyword overrides applied last."""
+    merged = {**(values or {}), **overrides}
+    return _build(StageSettings, merged, "train")

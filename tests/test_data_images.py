@@ -1,0 +1,133 @@
+"""Decoding and validating single images and label maps."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fixtures import write_png
+from PIL import Image
+
+from g2a.data.images import decode_label, image_size, load_image, load_label, load_pair
+from g2a.errors import DataError
+
+RNG = np.random.default_rng(1)
+
+
+def _rgb(size: tuple[int, int] = (24, 40)) -> np.ndarray:
+    return RNG.integers(0, 256, size=(*size, 3), dtype=np.uint8)
+
+
+def _message(call, *args, **kwargs) -> str:
+    with pytest.raises(DataError) as info:
+        call(*args, **kwargs)
+    text = str(info.value)
+    assert "\n" not in text and "Fix:" in text
+    return text
+
+
+def test_rgb_image_is_resized_bilinearly(tmp_path: Path) -> None:
+    array = _rgb()
+    path = write_png(tmp_path / "a.png", array)
+    assert np.array_equal(load_image(path, (24, 40)), array)
+    small = load_image(path, (12, 20))
+    assert small.shape == (12, 20, 3) and small.dtype == np.uint8
+    expected = np.asarray(Image.fromarray(array).resize((20, 12), Image.Resampling.BILINEAR))
+    assert np.array_equal(small, expected)
+    assert image_size(path) == (24, 40)
+
+
+def test_opaque_rgba_is_accepted_transparent_is_not(tmp_path: Path) -> None:
+    rgba = np.concatenate([_rgb(), np.full((24, 40, 1), 255, np.uint8)], axis=2)
+    path = write_png(tmp_path / "opaque.png", rgba)
+    assert np.array_equal(load_image(path, (24, 40)), rgba[..., :3])
+    rgba[0, 0, 3] = 10
+    path = write_png(tmp_path / "transparent.png", rgba)
+    assert "transparent" in _message(load_image, path, (24, 40))
+
+
+@pytest.mark.parametrize("mode", ["L", "P"])
+def test_non_rgb_image_is_rejected(tmp_path: Path, mode: str) -> None:
+    path = tmp_path / f"{mode}.png"
+    Image.fromarray(_rgb()).convert(mode).save(path)
+    text = _message(load_image, path, (24, 40))
+    assert text.startswith(f"{path}: expected an RGB image, got mode '{mode}'")
+
+
+def test_truncated_image(tmp_path: Path) -> None:
+    path = write_png(tmp_path / "cut.png", _rgb())
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    text = _message(load_image, path, (24, 40))
+    assert str(path) in text and "cannot decode the image" in text and "truncated" in text
+
+
+def test_garbage_and_missing_files(tmp_path: Path) -> None:
+    path = tmp_path / "junk.png"
+    path.write_bytes(b"this is not an image")
+    assert "cannot decode the image" in _message(load_image, path, (24, 40))
+    assert "not found" in _message(load_image, tmp_path / "nope.png", (24, 40))
+
+
+def test_label_modes(tmp_path: Path) -> None:
+    label = RNG.integers(0, 9, size=(24, 40), dtype=np.uint8)
+    grey = write_png(tmp_path / "l.png", label)
+    assert np.array_equal(load_label(grey, (24, 40), 9, 9), label)
+    palette = tmp_path / "p.png"
+    indexed = Image.new("P", (40, 24))
+    indexed.putpalette([v for k in range(256) for v in (k, 255 - k, 7 * k % 256)])
+    indexed.putdata(label.ravel().tolist())  # indices are the class ids
+    indexed.save(palette)
+    assert np.array_equal(load_label(palette, (24, 40), 9, 9), label)
+    wide = write_png(tmp_path / "i16.png", label.astype(np.uint16))
+    assert Image.open(wide).mode.startswith("I;16")
+    decoded = load_label(wide, (24, 40), 9, 9)
+    assert decoded.dtype == np.uint8 and np.array_equal(decoded, label)
+
+
+def test_label_resize_is_nearest(tmp_path: Path) -> None:
+    label = np.kron(RNG.integers(0, 9, size=(6, 10), dtype=np.uint8), np.ones((4, 4), np.uint8))
+    path = write_png(tmp_path / "l.png", label)
+    small = load_label(path, (12, 20), 9, 9)
+    assert small.shape == (12, 20) and set(np.unique(small)) <= set(np.unique(label))
+    assert np.array_equal(small, label[::2, ::2])
+
+
+def test_colour_label_is_rejected(tmp_path: Path) -> None:
+    path = write_png(tmp_path / "rgb_label.png", _rgb())
+    text = _message(load_label, path, (24, 40), 9, 9)
+    assert "single-channel" in text and "'RGB'" in text and "colour-coded" in text
+
+
+def test_out_of_range_values_are_listed(tmp_path: Path) -> None:
+    label = RNG.integers(0, 9, size=(24, 40), dtype=np.uint8)
+    label[0, :3] = [9, 12, 200]  # 9 is the ignore index: allowed
+    path = write_png(tmp_path / "bad.png", label)
+    text = _message(load_label, path, (24, 40), 9, 9)
+    assert text.startswith(f"{path}: label values 12, 200 are neither class ids 0..8 nor the ignore index 9")
+    assert np.array_equal(decode_label(path, 201, 255), label)
+
+
+def test_sixteen_bit_values_above_255_are_rejected(tmp_path: Path) -> None:
+    label = np.zeros((24, 40), np.uint16)
+    label[3, 3] = 300
+    text = _message(load_label, write_png(tmp_path / "wide.png", label), (24, 40), 13, 255)
+    assert "label values 300 " in text
+
+
+def test_ignore_pixels_are_kept(tmp_path: Path) -> None:
+    label = np.full((24, 40), 255, np.uint8)
+    label[:, :5] = 12
+    assert set(np.unique(load_label(write_png(tmp_path / "l.png", label), (24, 40), 13, 255))) == {12, 255}
+
+
+def test_image_label_size_mismatch(tmp_path: Path) -> None:
+    image = write_png(tmp_path / "img.png", _rgb((24, 40)))
+    label = write_png(tmp_path / "lbl.png", np.zeros((24, 48), np.uint8))
+    text = _message(load_pair, image, label, (12, 20), 9, 9)
+    assert text.startswith(f"{label}: label is 48x24 px but its image {image} is 40x24 px")
+
+
+def test_pair_without_label(tmp_path: Path) -> None:
+    image, label = load_pair(write_png(tmp_path / "img.png", _rgb()), None, (12, 20), 9, 9)
+    assert image.shape == (12, 20, 3) and label is None

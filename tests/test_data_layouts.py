@@ -1,0 +1,145 @@
+"""CSV frame lists of both layouts: parsing, path resolution and every defect's message."""
+
+from __future__ import annotations
+
+import dataclasses
+import shutil
+from pathlib import Path
+
+import pytest
+from fixtures import write_csv
+
+from g2a.data.layouts import FrameRef, read_frame_list
+from g2a.data.spec import DatasetSpec, FrameList
+from g2a.errors import DataError
+
+
+def _error(spec: DatasetSpec, fl: FrameList) -> str:
+    with pytest.raises(DataError) as info:
+        read_frame_list(spec, fl)
+    text = str(info.value)
+    assert "\n" not in text and "Fix:" in text
+    return text
+
+
+def test_airsim_lists_resolve_against_the_root(airsim_spec: DatasetSpec, airsim_root: Path) -> None:
+    refs = read_frame_list(airsim_spec, airsim_spec.ground.train)
+    assert len(refs) == 4
+    assert refs[0] == FrameRef(image=airsim_root / "car00/images/000000.png",
+                               label=airsim_root / "car00/semantic/000000.png",
+                               listed="car00/images/000000.png", row=1)
+    assert all(ref.image.is_file() and ref.label is not None and ref.label.is_file() for ref in refs)
+
+
+def test_airsim_test_list_is_relative_to_its_folder(airsim_spec: DatasetSpec, airsim_root: Path) -> None:
+    assert airsim_spec.test is not None and airsim_spec.test.csv == "test/uav_test2.csv"
+    refs = read_frame_list(airsim_spec, airsim_spec.test)
+    assert [ref.listed for ref in refs][:2] == ["images/000000.png", "images/000001.png"]
+    assert refs[0].image == airsim_root / "test/images/000000.png"
+    assert refs[0].label == airsim_root / "test/semantic/000000.png"
+
+
+def test_base_folder_is_tried_after_the_root(airsim_spec: DatasetSpec, airsim_root: Path) -> None:
+    write_csv(airsim_root / "lists/extra.csv", [("images/000001.png", "semantic/000001.png")])
+    fl = FrameList(name="extra", csv="lists/extra.csv", labelled=True, base="test")
+    (ref,) = read_frame_list(airsim_spec, fl)
+    assert ref.image == airsim_root / "test/images/000001.png"
+
+
+def test_airs_lists(airs_spec: DatasetSpec, airs_root: Path) -> None:
+    ground = read_frame_list(airs_spec, airs_spec.ground.train)
+    assert airs_spec.ground.train.csv == "uav01_labeled.csv" and len(ground) == 3
+    assert all(ref.label is not None for ref in ground)
+    flight = airs_spec.flight[0]
+    unlabelled = read_frame_list(airs_spec, flight.train)
+    assert flight.train.csv == "uav02.csv" and not flight.train.labelled
+    assert len(unlabelled) == 4 and all(ref.label is None for ref in unlabelled)
+    assert flight.eval is not None and flight.eval.csv == "uav02_test_gt.csv"
+    evaluation = read_frame_list(airs_spec, flight.eval)
+    assert len(evaluation) == 2 and evaluation[0].label == airs_root / "uav02/gt/labels/000000.png"
+
+
+def test_unlabelled_list_ignores_a_label_column(airs_spec: DatasetSpec, airs_root: Path) -> None:
+    write_csv(airs_root / "uav02.csv", [("uav02/images/000000.png", "no/such/label.png")])
+    (ref,) = read_frame_list(airs_spec, airs_spec.flight[0].train)
+    assert ref.label is None
+
+
+def test_blank_lines_and_spaces_are_tolerated(airsim_spec: DatasetSpec, airsim_root: Path) -> None:
+    (airsim_root / "car00.csv").write_text(
+        "\n car00/images/000000.png , car00/semantic/000000.png\n"
+        "\ncar00/images/000001.png,car00/semantic/000001.png,\n"
+    )
+    refs = read_frame_list(airsim_spec, airsim_spec.ground.train)
+    assert [ref.row for ref in refs] == [2, 4]
+
+
+def test_missing_root(airsim_spec: DatasetSpec, airsim_root: Path) -> None:
+    shutil.rmtree(airsim_root)
+    text = _error(airsim_spec, airsim_spec.ground.train)
+    assert str(airsim_root) in text and "root folder does not exist" in text
+    assert "README" in text and "g2a synth" in text
+
+
+def test_missing_csv(airsim_spec: DatasetSpec, airsim_root: Path) -> None:
+    (airsim_root / "uav02.csv").unlink()
+    text = _error(airsim_spec, airsim_spec.flight[0].train)
+    assert str(airsim_root / "uav02.csv") in text and "not found" in text
+
+
+def test_missing_sequence_folder(airsim_spec: DatasetSpec, airsim_root: Path) -> None:
+    shutil.rmtree(airsim_root / "uav03")
+    text = _error(airsim_spec, airsim_spec.flight[1].train)
+    assert str(airsim_root / "uav03.csv") in text
+    assert "row 1" in text and "uav03/images/000000.png" in text
+    assert f"folder {airsim_root / 'uav03'} does not exist" in text
+
+
+def test_row_pointing_to_a_missing_file(airsim_spec: DatasetSpec, airsim_root: Path) -> None:
+    (airsim_root / "car00/semantic/000002.png").unlink()
+    text = _error(airsim_spec, airsim_spec.ground.train)
+    expected = f"{airsim_root / 'car00.csv'}: row 3: label file 'car00/semantic/000002.png' not found"
+    assert text.startswith(expected)
+
+
+def test_empty_csv(airsim_spec: DatasetSpec, airsim_root: Path) -> None:
+    (airsim_root / "uav02.csv").write_text("\n\n")
+    text = _error(airsim_spec, airsim_spec.flight[0].train)
+    assert str(airsim_root / "uav02.csv") in text and "empty" in text
+
+
+def test_labelled_list_needs_two_columns(airsim_spec: DatasetSpec, airsim_root: Path) -> None:
+    write_csv(airsim_root / "car00.csv", [("car00/images/000000.png", "car00/semantic/000000.png"),
+                                          ("car00/images/000001.png",)])
+    text = _error(airsim_spec, airsim_spec.ground.train)
+    assert "row 2 has 1 column(s)" in text and "needs 2 columns" in text
+
+
+def test_three_columns_are_rejected(airs_spec: DatasetSpec, airs_root: Path) -> None:
+    write_csv(airs_root / "uav02.csv", [("a.png", "b.png", "c.png")])
+    text = _error(airs_spec, airs_spec.flight[0].train)
+    assert "row 1 has 3 column(s)" in text
+
+
+def test_header_row_hint(airsim_spec: DatasetSpec, airsim_root: Path) -> None:
+    rows = [("image", "label"), ("car00/images/000000.png", "car00/semantic/000000.png")]
+    write_csv(airsim_root / "car00.csv", rows)
+    assert "no header row" in _error(airsim_spec, airsim_spec.ground.train)
+
+
+def test_absolute_paths_are_used_as_they_are(airsim_spec: DatasetSpec, airsim_root: Path) -> None:
+    image, label = airsim_root / "car00/images/000000.png", airsim_root / "car00/semantic/000000.png"
+    write_csv(airsim_root / "car00.csv", [(str(image), str(label))])
+    (ref,) = read_frame_list(airsim_spec, airsim_spec.ground.train)
+    assert ref.image == image
+    spec = dataclasses.replace(airsim_spec)
+    label.unlink()
+    assert "an absolute path" in _error(spec, spec.ground.train)
+
+
+def test_missing_test_list_file_names_no_false_folder(airsim_spec: DatasetSpec, airsim_root: Path) -> None:
+    assert airsim_spec.test is not None
+    (airsim_root / "test/images/000001.png").unlink()
+    text = _error(airsim_spec, airsim_spec.test)
+    assert "row 2: image file 'images/000001.png' not found" in text and "does not exist" not in text
+    assert f"looked under {airsim_root}, {airsim_root / 'test'}" in text

@@ -1,0 +1,49 @@
+"""DatasetSpec built from the config: heights must be distinct and ordered; layouts' default lists."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from fixtures import fixture_config
+
+from g2a.config import dataset_spec, load_config
+from g2a.errors import ConfigError
+
+
+def _entry(tmp_path: Path, heights: list[tuple[float, str]]) -> dict:
+    config = fixture_config(tmp_path, "airsim")
+    config["datasets"]["fixture"]["heights"] = [{"height": h, "sequence": s} for h, s in heights]
+    return config
+
+
+def test_duplicate_heights_are_rejected(tmp_path: Path) -> None:
+    config = _entry(tmp_path, [(1, "car00"), (2, "uav02"), (2, "uav03")])
+    with pytest.raises(ConfigError) as info:
+        dataset_spec(config, "fixture")
+    expected = "datasets.fixture.heights lists height(s) 2 m more than once. Fix: give each height once"
+    assert str(info.value) == expected
+
+
+def test_out_of_order_heights_are_rejected(tmp_path: Path) -> None:
+    config = _entry(tmp_path, [(1, "car00"), (3, "uav03"), (2, "uav02")])
+    pattern = r"heights are out of order \(1, 3, 2\).*from the ground view upwards"
+    with pytest.raises(ConfigError, match=pattern):
+        dataset_spec(config, "fixture")
+
+
+def test_default_lists_of_both_layouts(tmp_path: Path) -> None:
+    airsim = dataset_spec(fixture_config(tmp_path, "airsim"), "fixture")
+    assert [fl.name for fl in airsim.frame_lists()] == ["car00", "uav02", "uav03", "uav_test2"]
+    assert airsim.ground.eval is None and airsim.flight[0].train == airsim.flight[0].eval
+    airs = dataset_spec(fixture_config(tmp_path, "airs"), "fixture")
+    assert [fl.name for fl in airs.frame_lists()] == [
+        "uav01_labeled", "uav02", "uav02_test_gt", "uav03", "uav03_test_gt"]
+    assert airs.test is None and not airs.flight[0].train.labelled
+
+
+def test_repository_config_is_valid() -> None:
+    config = load_config(Path(__file__).resolve().parents[1] / "config" / "config.yaml")
+    for name in ("synth", "airsim", "airs"):
+        spec = dataset_spec(config, name)
+        assert spec.heights[0].height == 1 and len(spec.classes) == len(spec.palette)

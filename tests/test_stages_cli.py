@@ -1,0 +1,103 @@
+"""The method's stages through the CLI on a tiny data set: prepare -> train N1 -> pseudolabel -> train N2 -> eval."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import h5py
+import pytest
+from fixtures import fixture_config, make_airs_fixture, make_airsim_fixture, write_config
+
+from g2a.cli import main
+from g2a.models import load_checkpoint
+
+TRAIN = {"iterations": 3, "batch_labelled": 2, "batch_unlabelled": 2, "checkpoint_every": 2}
+
+
+def _config(tmp_path: Path, layout: str = "airsim") -> Path:
+    make = make_airsim_fixture if layout == "airsim" else make_airs_fixture
+    root = make(tmp_path / layout, heights=(1, 2, 3), frames=4, size=(24, 40))
+    config = fixture_config(root, layout, resolution=(24, 40), results=tmp_path / "results")
+    config["train"] = TRAIN
+    config["device"] = "cpu"
+    return write_config(tmp_path / "config.yaml", config)
+
+
+def _run(*args: str) -> None:
+    assert main([*args]) == 0
+
+
+@pytest.mark.parametrize("layout", ["airsim", "airs"])
+def test_stage_chain_through_the_cli(tmp_path: Path, layout: str, capsys: pytest.CaptureFixture[str]) -> None:
+    config = str(_config(tmp_path, layout))
+    frames = tmp_path / "frames"
+    _run("prepare", "--config", config, "--dataset", "fixture", "--out", str(frames))
+    ground = frames / ("car00.h5" if layout == "airsim" else "uav01_labeled.h5")
+    uav02 = frames / "uav02.h5"
+    n1, n2 = tmp_path / "N1.pt", tmp_path / "N2.pt"
+    common = ["--config", config, "--threads", "1", "--no-progress"]
+    _run("train", *common, "--stage", "N1", "--labelled", str(ground), "--settings",
+         json.dumps({"unlabelled_loss": "none"}), "--out", str(n1))
+    shard = tmp_path / "X2_by_N1.h5"
+    _run("pseudolabel", *common, "--checkpoint", str(n1), "--frames", str(uav02), "--height", "2",
+         "--out", str(shard))
+    with h5py.File(shard) as handle:
+        assert handle["labels"].shape == (4, 24, 40) and handle["labels"].chunks == (1, 24, 40)
+        assert handle.attrs["producer_checkpoint_sha256"] and handle.attrs["height"] == 2.0
+    _run("train", *common, "--stage", "N2", "--labelled", str(ground), "--labelled", f"{uav02}={shard}",
+         "--unlabelled", str(uav02), "--out", str(n2))
+    _, provenance = load_checkpoint(n2)
+    inputs = json.loads(provenance["inputs_json"])
+    assert {"frames:uav02.h5", "shard:X2_by_N1.h5"} <= set(inputs)
+    assert provenance["stage"] == "N2" and provenance["dataset"] == "fixture"
+
+    eval_store = frames / ("uav02.h5" if layout == "airsim" else "uav02_test_gt.h5")
+    out = tmp_path / "eval_N2.csv"
+    _run("eval", *common, "--checkpoint", str(n2), "--target", f"uav02:2:{eval_store}", "--out", str(out))
+    lines = out.read_text().splitlines()
+    assert lines[0].startswith("# g2a provenance: ")
+    rows = list(csv.DictReader(lines[1:]))
+    assert rows[0]["sequence"] == "uav02" and 0.0 <= float(rows[0]["miou"]) <= 1.0
+    assert "iou_Plant" in rows[0]
+
+
+def test_shard_of_another_frame_store_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    config = str(_config(tmp_path))
+    frames = tmp_path / "frames"
+    _run("prepare", "--config", config, "--dataset", "fixture", "--out", str(frames))
+    common = ["--config", config, "--threads", "1", "--no-progress"]
+    n1 = tmp_path / "N1.pt"
+    _run("train", *common, "--stage", "N1", "--labelled", str(frames / "car00.h5"), "--settings",
+         json.dumps({"unlabelled_loss": "none", "iterations": 1}), "--out", str(n1))
+    shard = tmp_path / "X3_by_N1.h5"
+    _run("pseudolabel", *common, "--checkpoint", str(n1), "--frames", str(frames / "uav03.h5"), "--height", "3",
+         "--out", str(shard))
+    capsys.readouterr()
+    status = main(["train", *common, "--stage", "N2", "--labelled", f"{frames / 'uav02.h5'}={shard}",
+                   "--out", str(tmp_path / "N2.pt")])
+    err = capsys.readouterr().err
+    assert status == 2 and "X3_by_N1.h5" in err and "made from frame store" in err
+    assert not (tmp_path / "N2.pt").exists()
+
+
+def test_checkpoint_of_another_dataset_is_refused_by_pseudolabel(tmp_path: Path,
+                                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    config = str(_config(tmp_path))
+    frames = tmp_path / "frames"
+    _run("prepare", "--config", config, "--dataset", "fixture", "--out", str(frames))
+    airs_dir = tmp_path / "other"
+    airs_dir.mkdir()
+    airs_config = str(_config(airs_dir, "airs"))
+    airs_frames = airs_dir / "frames"
+    _run("prepare", "--config", airs_config, "--dataset", "fixture", "--out", str(airs_frames))
+    n1 = tmp_path / "N1_airs.pt"
+    _run("train", "--config", airs_config, "--threads", "1", "--no-progress", "--stage", "N1", "--labelled",
+         str(airs_frames / "uav01_labeled.h5"), "--settings", json.dumps({"unlabelled_loss": "none",
+                                                                         "iterations": 1}), "--out", str(n1))
+    capsys.readouterr()
+    status = main(["pseudolabel", "--config", config, "--threads", "1", "--checkpoint", str(n1), "--frames",
+                   str(frames / "uav02.h5"), "--height", "2", "--out", str(tmp_path / "X.h5")])
+    err = capsys.readouterr().err
+    assert status == 2 and "13 classes instead of 9" in err

@@ -1,0 +1,138 @@
+"""One training stage: schedules, sampling, MixView wiring, checkpoint provenance and bitwise resume."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from g2a.errors import ConfigError
+from g2a.models import load_checkpoint
+from g2a.train import stage as stage_module
+from g2a.train.pools import EpochSampler, LabelledPool, UnlabelledPool
+from g2a.train.schedule import ema_decay, mixview_weight, poly_lr
+from g2a.train.settings import ModelSettings, StageSettings, stage_settings
+from g2a.train.stage import StageData, StageJob, train_stage
+
+CPU = torch.device("cpu")
+
+
+def test_mixview_weight_ramps_linearly_from_zero_to_one() -> None:
+    weights = [mixview_weight(t, 11) for t in range(11)]
+    assert weights[0] == 0.0 and weights[-1] == 1.0
+    assert np.allclose(np.diff(weights), 0.1)
+    assert mixview_weight(0, 1) == 1.0
+
+
+def test_poly_lr_decays_to_zero_with_power() -> None:
+    assert poly_lr(0.01, 0, 100) == pytest.approx(0.01)
+    assert poly_lr(0.01, 50, 100, 0.9) == pytest.approx(0.01 * 0.5**0.9)
+    assert poly_lr(0.01, 100, 100) == 0.0
+
+
+def test_ema_decay_follows_classmix() -> None:
+    assert ema_decay(0) == 0.0
+    assert ema_decay(1) == pytest.approx(0.5)
+    assert ema_decay(10_000) == 0.99
+
+
+def test_epoch_sampler_covers_each_frame_once_per_epoch_and_resumes() -> None:
+    sampler = EpochSampler(10, torch.Generator().manual_seed(3))
+    first_epoch = torch.cat([sampler.next(4), sampler.next(4), sampler.next(2)])
+    assert sorted(first_epoch.tolist()) == list(range(10))
+    saved, generator_state = sampler.state_dict(), sampler.generator.get_state()
+    expected = torch.cat([sampler.next(3) for _ in range(5)])
+    sampler.load_state_dict(saved)
+    sampler.generator.set_state(generator_state)
+    assert torch.equal(torch.cat([sampler.next(3) for _ in range(5)]), expected)
+
+
+def test_settings_reject_unknown_keys_and_bad_values() -> None:
+    with pytest.raises(ConfigError, match="train.iteratons"):
+        stage_settings({"iteratons": 3})
+    with pytest.raises(ConfigError, match="lr must be positive"):
+        stage_settings({"lr": -0.1})
+    with pytest.raises(ConfigError, match="unlabelled_loss"):
+        stage_settings({"unlabelled_loss": "fixmatch"})
+
+
+def _data(seed: int = 0, frames: int = 6, size: tuple[int, int] = (32, 48)) -> StageData:
+    rng = np.random.default_rng(seed)
+    images = rng.integers(0, 256, (frames, *size, 3), dtype=np.uint8)
+    labels = rng.integers(0, 4, (frames, *size), dtype=np.uint8)
+    labels[:, :2] = 255  # ignored rows
+    unlabelled = rng.integers(0, 256, (frames, *size, 3), dtype=np.uint8)
+    return StageData(LabelledPool.concat([(images, labels)]), UnlabelledPool.concat([unlabelled]),
+                     num_classes=4, ignore_index=255)
+
+
+def _job(tmp: Path, name: str) -> StageJob:
+    return StageJob(checkpoint=tmp / f"{name}.pt", curve=tmp / f"{name}.curve.csv", state=tmp / f".{name}.state",
+                    provenance={"stage": name, "dataset": "toy", "num_classes": 4, "classes": ["a", "b", "c", "d"],
+                                "inputs": {"frames": "abc"}}, progress=False)
+
+
+SETTINGS = dict(iterations=6, batch_labelled=2, batch_unlabelled=2, checkpoint_every=2, seed=1)
+MODEL = ModelSettings(encoder="tu-mobilenetv3_small_100")
+
+
+@pytest.mark.parametrize("loss", ["mixview", "classmix"])
+def test_resumed_stage_equals_uninterrupted_bitwise(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                     loss: str) -> None:
+    torch.set_num_threads(1)
+    settings = StageSettings(**SETTINGS, unlabelled_loss=loss)
+    reference = train_stage(_data(), settings, MODEL, _job(tmp_path, "ref"), CPU)
+
+    crashed = _job(tmp_path, "crash")
+    real_save = stage_module.save_state
+    calls = {"n": 0}
+
+    def save_then_die(path, key, run):  # the process dies right after its second state save
+        real_save(path, key, run)
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt("simulated kill")
+
+    monkeypatch.setattr(stage_module, "save_state", save_then_die)
+    with pytest.raises(KeyboardInterrupt):
+        train_stage(_data(), settings, MODEL, crashed, CPU)
+    assert crashed.state.is_file() and not crashed.checkpoint.exists()
+    monkeypatch.setattr(stage_module, "save_state", real_save)
+    resumed = train_stage(_data(), settings, MODEL, crashed, CPU)
+
+    ref_state, ref_meta = load_checkpoint(reference)
+    new_state, new_meta = load_checkpoint(resumed)
+    assert ref_state.keys() == new_state.keys()
+    for key in ref_state:
+        assert torch.equal(ref_state[key], new_state[key]), key
+    assert not crashed.state.exists(), "the resumable state is removed once the checkpoint is complete"
+    assert ref_meta["seed"] == 1 and ref_meta["stage"] == "ref"
+    curve = crashed.curve.read_text().splitlines()
+    assert curve[0].startswith("iteration,loss") and len(curve) == 2  # one row per 10 iterations, plus the last
+
+
+def test_state_of_other_settings_is_not_resumed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    torch.set_num_threads(1)
+    job = _job(tmp_path, "n")
+    job.state.write_bytes(b"not a state")
+    train_stage(_data(), StageSettings(**{**SETTINGS, "iterations": 2}), MODEL, job, CPU)
+    assert "ignoring unreadable training state" in capsys.readouterr().out
+    assert job.checkpoint.is_file()
+
+
+def test_supervised_only_stage_learns_a_fixed_batch(tmp_path: Path) -> None:
+    torch.set_num_threads(1)
+    labels = np.zeros((2, 32, 48), dtype=np.uint8)
+    labels[:, :, 24:] = 1
+    labels[1, :16] = 2
+    palette = np.array([[200, 30, 30], [30, 30, 200], [30, 200, 30]], dtype=np.uint8)
+    data = StageData(LabelledPool.concat([(palette[labels], labels)]), None, num_classes=4, ignore_index=255)
+    settings = StageSettings(iterations=20, batch_labelled=2, unlabelled_loss="none", lr=0.05, hflip=False,
+                             color_jitter=(0.0, 0.0, 0.0), checkpoint_every=100)
+    job = _job(tmp_path, "sup")
+    train_stage(data, settings, MODEL, job, CPU)
+    rows = [line.split(",") for line in job.curve.read_text().splitlines()[1:]]
+    first, last = float(rows[0][1]), float(rows[-1][1])
+    assert last < 0.8 * first, (first, last)

@@ -1,0 +1,42 @@
+# Raw data -> frame stores. The synthetic default is generated here; real data sets are the user's.
+
+
+rule synth:
+    """Render the synthetic AirSim-like street (AirSim-Drone layout) for a data set with a `synth:` block."""
+    output:
+        manifest="data/{dataset}/synth.json",
+    params:
+        options=lambda wc: config["datasets"][wc.dataset].get("synth", {}),
+        code=source_hash("synth"),
+    log:
+        "logs/{dataset}/synth.log",
+    benchmark:
+        "benchmarks/{dataset}/synth.tsv"
+    threads: THREADS["synth"]
+    resources:
+        mem_mb=2000,
+        runtime=30,
+    shell:
+        "{G2A} synth --dataset {wildcards.dataset} --workers {threads} --force > {log} 2>&1"
+
+
+rule prepare:
+    """Decode, resize and store one CSV frame list as an HDF5 frame store."""
+    input:
+        check_raw_data,
+    output:
+        "results/{dataset}/frames/{frame_list}.h5",
+    params:
+        spec=lambda wc: {"entry": config["datasets"][wc.dataset]},
+        code=source_hash("prepare"),
+    log:
+        "logs/{dataset}/prepare_{frame_list}.log",
+    benchmark:
+        "benchmarks/{dataset}/prepare_{frame_list}.tsv"
+    threads: THREADS["prepare"]
+    resources:
+        mem_mb=4000,
+        runtime=30,
+    shell:
+        "{G2A} prepare --dataset {wildcards.dataset} --list {wildcards.frame_list} "
+        "--out results/{wildcards.dataset}/frames > {log} 2>&1"
