@@ -17,10 +17,12 @@ $(STAMP): environment.lock pyproject.toml
 	$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps -e .
 	@touch $@
 
-# The main job on the embedded default: generate the synthetic AirSim-like street and print its summary.
+# The main job on the embedded default: synthetic street -> frame stores -> the 10-height chain -> report.
 run: env
-	@test -f data/synth/synth.json || $(BIN)/g2a synth --config $(CONFIG)
-	$(BIN)/g2a inspect synth --config $(CONFIG)
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/snakemake --profile profiles/default --configfile $(CONFIG)
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/snakemake --profile profiles/default --configfile $(CONFIG) \
+		--report results/synth/report.html
+	@echo "report: results/synth/report.html; plot: results/synth/report/miou_vs_height.png"
 
 test: env
 	$(BIN)/ruff check .

@@ -1,12 +1,14 @@
 # g2a: progressive self-distillation for ground-to-aerial perception, as a cached, resumable workflow.
 #   snakemake --cores 2 results/synth/eval_N10.csv     (the chain up to N_10 on the synthetic default)
 #   snakemake --cores 2                                 (everything in `rule all`, plus the report inputs)
+import os
+
 from snakemake.utils import min_version, validate
 
 min_version("9.0")
 
 
-configfile: "config/config.yaml"
+configfile: os.path.join(workflow.basedir, "config", "config.yaml")
 
 
 validate(config, "workflow/schemas/config.schema.json")

@@ -88,7 +88,7 @@ model:                    # DeepLabV3+ (segmentation_models_pytorch)
   output_stride: 16
 
 train:                    # every stage N_i (Algorithm 1); override one stage under `stages:`
-  iterations: 400
+  iterations: 150         # CPU default: 2 cores run the 10-height chain in under 30 minutes
   batch_labelled: 8       # (x, ŷ) from Ψ_i per iteration
   batch_unlabelled: 8     # x_i from U_i per iteration (MixView)
   lr: 0.01
@@ -98,11 +98,12 @@ train:                    # every stage N_i (Algorithm 1); override one stage un
   color_jitter: [0.5, 0.5, 0.5]
   hflip: true
   unlabelled_loss: mixview   # mixview (paper eq.), mixview_public (public code's variant), classmix, none
-  init: scratch           # scratch (paper) or warm (start N_i from N_{i-1})
+  init: warm              # warm: N_i starts from N_{i-1} (CPU default); scratch: the paper (config/paper.yaml)
   seed: 0
   checkpoint_every: 50    # iterations between resumable-state saves
 
-stages: {}                # e.g. {"1": {iterations: 800}} trains N_1 longer
+stages:                   # per-stage overrides of `train`, keyed by i
+  "1": {iterations: 800}  # N_1 (Ground-only) trains from scratch on the labelled ground frames
 
 pseudolabel:
   batch_size: 32

@@ -34,11 +34,14 @@ def model_from_checkpoint(path: Path, device: torch.device) -> tuple[nn.Module, 
 
 
 @torch.inference_mode()
-def predict_batches(model: nn.Module, images_u8: np.ndarray, batch_size: int,
-                    device: torch.device) -> Iterator[tuple[np.ndarray, np.ndarray]]:
-    """Yield (argmax labels uint8, max softmax probability float32) for consecutive batches of frames."""
+def predict_batches(model: nn.Module, images_u8: np.ndarray, batch_size: int, device: torch.device,
+                    with_confidence: bool = False) -> Iterator[tuple[np.ndarray, np.ndarray | None]]:
+    """Yield (argmax labels uint8, max softmax probability or None) for consecutive batches of frames."""
     for start in range(0, images_u8.shape[0], batch_size):
         batch = torch.from_numpy(np.ascontiguousarray(images_u8[start:start + batch_size]))
         logits = forward_padded(model, normalize(to_float(batch).to(device)))
-        confidence, labels = logits.float().softmax(dim=1).max(dim=1)
-        yield labels.to(torch.uint8).cpu().numpy(), confidence.cpu().numpy()
+        if with_confidence:
+            confidence, labels = logits.float().softmax(dim=1).max(dim=1)
+            yield labels.to(torch.uint8).cpu().numpy(), confidence.cpu().numpy()
+        else:
+            yield logits.argmax(dim=1).to(torch.uint8).cpu().numpy(), None

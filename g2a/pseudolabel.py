@@ -30,8 +30,9 @@ def pseudolabel(checkpoint: Path, store: Path, out: Path, *, height: float, devi
     labels = np.empty(frames.images.shape[:3], dtype=np.uint8)
     bar = tqdm(total=len(labels), desc=f"pseudo-label {out.stem}", unit="frame", disable=not progress)
     start = 0
-    for predicted, top in predict_batches(model, frames.images, batch_size, device):
-        if confidence is not None:
+    for predicted, top in predict_batches(model, frames.images, batch_size, device,
+                                          with_confidence=confidence is not None):
+        if top is not None and confidence is not None:
             predicted[top < confidence] = ignore_index
         labels[start:start + len(predicted)] = predicted
         start += len(predicted)

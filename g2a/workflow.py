@@ -99,15 +99,10 @@ class Chain:
             return self.root / f"eval_N{i}.csv"
         return self.root / self.name / f"eval_N{i}.csv"
 
-    def log(self, rule: str, i: int) -> Path:
-        return Path("logs") / self.spec.name / self.name / f"{rule}_{i}.log"
-
-    def benchmark(self, rule: str, i: int) -> Path:
-        return Path("benchmarks") / self.spec.name / self.name / f"{rule}_{i}.tsv"
-
     # --- what each stage reads ---
     def psi(self, i: int) -> list[tuple[Path, Path | None]]:
         """Ψ_i as (frame store, label shard or None for ground truth)."""
+        self.height(i)
         sources: list[tuple[Path, Path | None]] = [(self.train_frames(1), None)]
         sources += [(self.train_frames(k), self.shard(k, k)) for k in range(2, i)]
         if i >= 2:

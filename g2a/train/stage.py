@@ -99,7 +99,7 @@ def _new_run(data: StageData, settings: StageSettings, model_settings: ModelSett
         if job.init_state is None:
             raise ValueError("init: warm needs the previous stage's checkpoint")
         model.load_state_dict(job.init_state)
-    model = model.to(device)
+    model = model.to(device).train()
     optimizer = torch.optim.SGD(model.parameters(), lr=settings.lr, momentum=settings.momentum,
                                 weight_decay=settings.weight_decay)
     generator = torch.Generator().manual_seed(settings.seed)
@@ -183,26 +183,31 @@ def _augment(images: torch.Tensor, labels: torch.Tensor | None, settings: StageS
     return images, labels
 
 
+def _set_training(model: nn.Module, training: bool) -> None:
+    """model.train(training) without nn.Module.__setattr__'s per-module overhead (called twice a step)."""
+    for module in model.modules():
+        module.__dict__["training"] = training
+
+
 @torch.no_grad()
 def _predict(model: nn.Module, images: torch.Tensor) -> torch.Tensor:
-    """Softmax of a model in eval mode (the model's mode is restored afterwards)."""
+    """Logits of a model in eval mode (the model's mode is restored afterwards)."""
     was_training = model.training
-    model.eval()
-    probabilities = forward_padded(model, normalize(images)).float().softmax(dim=1)
-    model.train(was_training)
-    return probabilities
+    _set_training(model, False)
+    logits = forward_padded(model, normalize(images)).float()
+    _set_training(model, was_training)
+    return logits
 
 
 def _step(run: _Run, data: StageData, settings: StageSettings, weight: float, t: int,
           device: torch.device) -> tuple[float, float, float, int]:
     """One SGD step; returns (loss, supervised loss, unlabelled loss, images trained on)."""
-    run.model.train()
     x_lab, y_lab = _labelled_batch(run, data, settings, device)
     assert y_lab is not None
     unlabelled_weight, pixel_weight = weight, None
     if settings.unlabelled_loss in ("mixview", "mixview_public"):
         x_unl = _unlabelled_batch(run, data, settings, device)
-        y_online = _predict(run.model, x_unl).argmax(dim=1)  # ỹ_i = N_i(x_i), online
+        y_online = _predict(run.model, x_unl).argmax(dim=1)  # ỹ_i = N_i(x_i), online, hard
         pair = torch.arange(x_unl.shape[0], device=device) % x_lab.shape[0]
         variant = "paper" if settings.unlabelled_loss == "mixview" else "public_code"
         x_mix, y_mix = mixview(x_lab[pair], y_lab[pair], x_unl, y_online, data.ignore_index,
@@ -233,7 +238,7 @@ def _classmix_batch(run: _Run, data: StageData, settings: StageSettings,
     assert run.teacher is not None
     x_a = _unlabelled_batch(run, data, settings, device)
     x_b = _unlabelled_batch(run, data, settings, device)
-    p_a, p_b = _predict(run.teacher, x_a), _predict(run.teacher, x_b)
+    p_a, p_b = _predict(run.teacher, x_a).softmax(dim=1), _predict(run.teacher, x_b).softmax(dim=1)
     conf_a, y_a = p_a.max(dim=1)
     conf_b, y_b = p_b.max(dim=1)
     mask = class_mix_mask(y_a, data.ignore_index, run.generator)

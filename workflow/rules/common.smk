@@ -15,10 +15,10 @@ THREADS = config.get("threads", {"train": 2, "pseudolabel": 2, "eval": 2, "prepa
 
 
 # the effective config (files + --config overrides), frozen under a content-addressed name for the jobs
-G2A = f"g2a --config {freeze_config(config, RESULTS / '.config')}"
+CONFIG_ARG = f"--config {freeze_config(config, RESULTS / '.config')}"
 
 
-def chain(wildcards, name=MAIN_CHAIN):
+def chain_of(wildcards, name=MAIN_CHAIN):
     """The Chain of the data set named by the job's wildcards (with a clear error for an unknown one)."""
     try:
         return Chain(dataset_spec(config, wildcards.dataset), RESULTS, name)

@@ -9,15 +9,15 @@ rule synth:
         options=lambda wc: config["datasets"][wc.dataset].get("synth", {}),
         code=source_hash("synth"),
     log:
-        "logs/{dataset}/synth.log",
+        "results/{dataset}/logs/synth.log",
     benchmark:
-        "benchmarks/{dataset}/synth.tsv"
+        "results/{dataset}/benchmarks/synth.tsv"
     threads: THREADS["synth"]
     resources:
         mem_mb=2000,
         runtime=30,
     shell:
-        "{G2A} synth --dataset {wildcards.dataset} --workers {threads} --force > {log} 2>&1"
+        "g2a synth {CONFIG_ARG} --dataset {wildcards.dataset} --workers {threads} --force > {log} 2>&1"
 
 
 rule prepare:
@@ -30,13 +30,13 @@ rule prepare:
         spec=lambda wc: {"entry": config["datasets"][wc.dataset]},
         code=source_hash("prepare"),
     log:
-        "logs/{dataset}/prepare_{frame_list}.log",
+        "results/{dataset}/logs/prepare_{frame_list}.log",
     benchmark:
-        "benchmarks/{dataset}/prepare_{frame_list}.tsv"
+        "results/{dataset}/benchmarks/prepare_{frame_list}.tsv"
     threads: THREADS["prepare"]
     resources:
         mem_mb=4000,
         runtime=30,
     shell:
-        "{G2A} prepare --dataset {wildcards.dataset} --list {wildcards.frame_list} "
+        "g2a prepare {CONFIG_ARG} --dataset {wildcards.dataset} --list {wildcards.frame_list} "
         "--out results/{wildcards.dataset}/frames > {log} 2>&1"

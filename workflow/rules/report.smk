@@ -11,22 +11,22 @@ rule inspect:
     params:
         code=source_hash("prepare"),
     log:
-        "logs/{dataset}/inspect.log",
+        "results/{dataset}/logs/inspect.log",
     benchmark:
-        "benchmarks/{dataset}/inspect.tsv"
+        "results/{dataset}/benchmarks/inspect.tsv"
     threads: 1
     resources:
         mem_mb=2000,
         runtime=10,
     shell:
-        "{G2A} inspect {wildcards.dataset} --montage {output.montage} --json {output.summary} > {log} 2>&1"
+        "g2a inspect {CONFIG_ARG} {wildcards.dataset} --montage {output.montage} --json {output.summary} > {log} 2>&1"
 
 
 rule plot_miou_vs_height:
     """mIoU against flight height: Ground-only (N_1) and the progressive chain's last model N_n."""
     input:
         ground_only="results/{dataset}/eval_N1.csv",
-        ours=lambda wc: f"results/{wc.dataset}/eval_N{chain(wc).length}.csv",
+        ours=lambda wc: f"results/{wc.dataset}/eval_N{chain_of(wc).length}.csv",
         montage="results/{dataset}/inspect/montage.png",
     output:
         plot=report("results/{dataset}/report/miou_vs_height.png", caption="../report/miou_vs_height.rst",
@@ -36,13 +36,13 @@ rule plot_miou_vs_height:
     params:
         code=source_hash("eval"),
     log:
-        "logs/{dataset}/plot_miou_vs_height.log",
+        "results/{dataset}/logs/plot_miou_vs_height.log",
     benchmark:
-        "benchmarks/{dataset}/plot_miou_vs_height.tsv"
+        "results/{dataset}/benchmarks/plot_miou_vs_height.tsv"
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
     shell:
-        "{G2A} plot --eval Ground-only={input.ground_only} --eval Ours={input.ours} "
+        "g2a plot {CONFIG_ARG} --eval Ground-only={input.ground_only} --eval Ours={input.ours} "
         "--plot {output.plot} --table {output.table} > {log} 2>&1"

@@ -1,0 +1,226 @@
+"""The synthetic street generator: layout on disk, determinism, labels, class shares, height effects."""
+
+from __future__ import annotations
+
+import functools
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from g2a.config import load_config
+from g2a.data.layouts import read_frame_list
+from g2a.data.spec import DatasetSpec, dataset_from_config
+from g2a.errors import ConfigError, DataError
+from g2a.synth import SynthOptions, generate
+from g2a.synth import writer as synth_writer
+from g2a.synth.camera import route_pose
+from g2a.synth.classes import CLASS_NAMES, NUM_CLASSES, SKY, TARGET_SHARES
+from g2a.synth.render import Renderer
+from g2a.synth.world import World
+
+REPO = Path(__file__).resolve().parents[1]
+SMALL = (48, 80)
+HEIGHTS = tuple(float(h) for h in range(1, 11))
+
+
+def synth_spec(root: Path) -> DatasetSpec:
+    """The `synth` data set of the shipped config, rooted at `root`."""
+    entry = dict(load_config(REPO / "config" / "config.yaml")["datasets"]["synth"])
+    entry["root"] = str(root)
+    return dataset_from_config("synth", entry)
+
+
+def tiny(seed: int = 0, frames: int = 3, test_frames: int = 2) -> SynthOptions:
+    return SynthOptions(seed=seed, frames_per_height=frames, test_frames=test_frames, resolution=SMALL)
+
+
+def tree_bytes(root: Path) -> dict[str, bytes]:
+    """Every file under root except synth.json (which records wall time), by relative path."""
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
+            if p.is_file() and p.name != "synth.json"}
+
+
+@pytest.fixture(scope="module")
+def generated(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, DatasetSpec, dict]:
+    root = tmp_path_factory.mktemp("synth") / "data"
+    spec = synth_spec(root)
+    summary = generate(root, spec, tiny(), progress=False)
+    return root, spec, summary
+
+
+@functools.cache
+def sample_labels(seed: int = 0, frames: tuple[int, ...] = tuple(range(0, 120, 10))) -> np.ndarray:
+    """Labels (heights, frames, H, W) rendered in memory along the route of a world."""
+    world = World(seed, 0)
+    renderer = Renderer(world, *SMALL)
+    out = np.empty((len(HEIGHTS), len(frames), *SMALL), np.uint8)
+    for i, h in enumerate(HEIGHTS):
+        for j, k in enumerate(frames):
+            out[i, j] = renderer.render(route_pose(world.params, k, h), np.random.default_rng(k))[1]
+    return out
+
+
+def shares(labels: np.ndarray) -> np.ndarray:
+    counts = np.bincount(labels.ravel(), minlength=NUM_CLASSES)[:NUM_CLASSES]
+    return counts / counts.sum()
+
+
+# --- options ------------------------------------------------------------------------------------------
+def test_options_from_config_and_replace() -> None:
+    options = SynthOptions.from_config({"seed": 3, "frames_per_height": 5, "resolution": [32, 48], "workers": 2})
+    assert options == SynthOptions(seed=3, frames_per_height=5, test_frames=200, resolution=(32, 48), workers=2)
+    assert options.replace(seed=4, resolution=[16, 24]).resolution == (16, 24)
+    assert SynthOptions.from_config({}) == SynthOptions()
+    with pytest.raises(ConfigError, match="frames"):
+        SynthOptions.from_config({"frames": 3})
+    with pytest.raises(ConfigError, match="workers"):
+        SynthOptions(workers=0)
+
+
+# --- layout on disk -----------------------------------------------------------------------------------
+def test_layout_and_lists(generated: tuple[Path, DatasetSpec, dict]) -> None:
+    root, spec, _ = generated
+    for h in spec.heights:
+        seq = h.sequence
+        rows = (root / f"{seq}.csv").read_text().splitlines()
+        assert rows == [f"{seq}/images/{seq}_{k:05d}.png,{seq}/semantic/{seq}_{k:05d}.png" for k in range(3)]
+        for row in rows:
+            image_path, label_path = row.split(",")
+            image, label = Image.open(root / image_path), Image.open(root / label_path)
+            assert image.mode == "RGB" and label.mode == "L"
+            assert image.size == label.size == (SMALL[1], SMALL[0])
+    test_rows = (root / "test" / "uav_test2.csv").read_text().splitlines()
+    assert test_rows == [f"test/images/test_{k:05d}.png,test/semantic/test_{k:05d}.png" for k in range(2)]
+    assert all((root / p).is_file() for row in test_rows for p in row.split(","))
+    expected = {f"{h.sequence}.csv" for h in spec.heights} | {h.sequence for h in spec.heights}
+    assert {p.name for p in root.iterdir()} == expected | {"test", "synth.json"}
+    assert not [p for p in root.parent.iterdir() if p.name.startswith(".")]  # no temporary folder left
+
+
+def test_reader_accepts_output(generated: tuple[Path, DatasetSpec, dict]) -> None:
+    _, spec, _ = generated
+    for fl in spec.frame_lists():
+        refs = read_frame_list(spec, fl)
+        assert refs and all(r.image.is_file() and r.label is not None and r.label.is_file() for r in refs)
+
+
+def test_summary(generated: tuple[Path, DatasetSpec, dict]) -> None:
+    root, spec, summary = generated
+    assert json.loads((root / "synth.json").read_text()) == summary
+    assert summary["options"]["resolution"] == list(SMALL)
+    assert summary["heights"] == list(HEIGHTS)
+    assert summary["frames"] == 3 * len(spec.heights) + 2
+    assert summary["sequences"]["uav05"]["frames"] == 3 and summary["sequences"]["uav05"]["height"] == 5.0
+    test = summary["sequences"]["test"]
+    assert test["height"] == "random" and 2.0 <= test["height_range"][0] <= test["height_range"][1] <= 10.0
+    assert set(summary["class_shares"]) == set(CLASS_NAMES)
+    assert abs(sum(summary["class_shares"].values()) - 1.0) < 1e-3
+    assert summary["frames_per_second"] > 0 and summary["g2a_version"]
+
+
+def test_labels_are_class_ids(generated: tuple[Path, DatasetSpec, dict]) -> None:
+    root, _, _ = generated
+    for path in root.rglob("semantic/*.png"):
+        assert np.asarray(Image.open(path)).max() < NUM_CLASSES
+
+
+# --- determinism and atomicity ------------------------------------------------------------------------
+def test_same_seed_same_bytes(generated: tuple[Path, DatasetSpec, dict], tmp_path: Path) -> None:
+    root, _, _ = generated
+    again = tmp_path / "again"
+    generate(again, synth_spec(again), tiny(), progress=False)
+    assert tree_bytes(again) == tree_bytes(root)
+
+
+def test_other_seed_other_images(tmp_path: Path) -> None:
+    a, b = tmp_path / "a", tmp_path / "b"
+    generate(a, synth_spec(a), tiny(seed=0, frames=1, test_frames=1), progress=False)
+    generate(b, synth_spec(b), tiny(seed=1, frames=1, test_frames=1), progress=False)
+    files_a, files_b = tree_bytes(a), tree_bytes(b)
+    assert files_a.keys() == files_b.keys()
+    pngs = [name for name in files_a if name.endswith(".png")]
+    assert all(files_a[n] != files_b[n] for n in pngs)
+
+
+def test_world_does_not_depend_on_frame_count(generated: tuple[Path, DatasetSpec, dict], tmp_path: Path) -> None:
+    root, _, _ = generated
+    longer = tmp_path / "longer"
+    generate(longer, synth_spec(longer), tiny(frames=4, test_frames=0), progress=False)
+    for name in ("car00/images/car00_00002.png", "uav10/semantic/uav10_00001.png"):
+        assert (longer / name).read_bytes() == (root / name).read_bytes()
+
+
+@pytest.mark.slow
+def test_workers_give_the_same_bytes(tmp_path: Path) -> None:
+    one, two = tmp_path / "one", tmp_path / "two"
+    generate(one, synth_spec(one), tiny(frames=2, test_frames=2), progress=False)
+    generate(two, synth_spec(two), tiny(frames=2, test_frames=2).replace(workers=2), progress=False)
+    assert tree_bytes(one) == tree_bytes(two)
+
+
+def test_existing_root_needs_force(tmp_path: Path) -> None:
+    root = tmp_path / "data"
+    (root / "old").mkdir(parents=True)
+    spec = synth_spec(root)
+    with pytest.raises(DataError, match="--force") as caught:
+        generate(root, spec, tiny(frames=1, test_frames=0), progress=False)
+    assert str(root) in str(caught.value)
+    assert (root / "old").is_dir()
+    generate(root, spec, tiny(frames=1, test_frames=0), force=True, progress=False)
+    assert not (root / "old").exists() and (root / "car00.csv").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["data"]
+
+
+def test_failure_leaves_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    def broken(task: synth_writer.Task) -> None:
+        raise RuntimeError("renderer broke")
+
+    monkeypatch.setattr(synth_writer, "render_task", broken)
+    root = tmp_path / "data"
+    with pytest.raises(RuntimeError, match="renderer broke"):
+        generate(root, synth_spec(root), tiny(frames=1, test_frames=0), progress=False)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_rejects_other_classes(tmp_path: Path) -> None:
+    spec = synth_spec(tmp_path / "data")
+    other = DatasetSpec(**{**spec.__dict__, "classes": spec.classes[::-1]})
+    with pytest.raises(ConfigError, match="classes"):
+        generate(tmp_path / "data", other, tiny(frames=1), progress=False)
+
+
+# --- what the frames show -----------------------------------------------------------------------------
+def test_every_class_present_and_shares_near_the_paper() -> None:
+    overall = shares(sample_labels())
+    assert (overall > 0).all(), dict(zip(CLASS_NAMES, overall.round(4), strict=True))
+    largest = sorted(TARGET_SHARES, key=TARGET_SHARES.get, reverse=True)[:5]
+    for name in largest:
+        share = overall[CLASS_NAMES.index(name)]
+        assert TARGET_SHARES[name] / 2 <= share <= TARGET_SHARES[name] * 2, (name, share)
+
+
+def test_view_changes_with_height() -> None:
+    per_height = np.stack([shares(labels) for labels in sample_labels()])
+    road, plant, ground = (per_height[:, CLASS_NAMES.index(c)] for c in ("Road", "Plant", "Ground"))
+    sky = per_height[:, SKY]
+    # Fixed pitch: the horizon stays put, so low objects sink below it and the sky share grows with height.
+    assert sky[-1] > sky[0] + 0.05
+    assert (np.diff(sky) > -0.01).all()
+    # Looking down from higher up, the road in front covers less of the frame, lawns and yards more.
+    assert (np.diff(road) < 0.005).all() and road[-1] < 0.5 * road[0]
+    assert plant[-1] > plant[0] + 0.1 and ground[5] > ground[0]
+
+
+def test_neighbouring_heights_look_alike() -> None:
+    labels = sample_labels()
+    agree = np.array([[(labels[i] == labels[j]).mean() for j in range(len(HEIGHTS))] for i in range(len(HEIGHTS))])
+    adjacent = np.diag(agree, 1)
+    from_ground = agree[0]
+    assert (np.diff(from_ground) < 0).all()  # the 1 m view drifts away steadily with height
+    assert adjacent.min() > 0.65
+    for i in range(len(HEIGHTS) - 5):
+        assert agree[i, i + 1] > agree[i, i + 5] + 0.1
+    assert adjacent.max() - adjacent.min() < 0.2  # no single step dominates the change

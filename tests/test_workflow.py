@@ -1,0 +1,155 @@
+"""The Snakemake workflow on the tiny test config: a full chain, partial reruns, kill-and-resume, clear errors."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+TARGET = "results/synth/eval_N4.csv"
+pytestmark = pytest.mark.slow
+
+
+def snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess[str]:
+    """Run snakemake on the repo's Snakefile in `workdir` with its test config (and the default profile)."""
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    command = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--profile",
+               str(REPO / "profiles" / "default"), *args, "--configfile", str(workdir / "test.yaml")]
+    result = subprocess.run(command, cwd=workdir, env=env, capture_output=True, text=True, timeout=900)
+    if check and result.returncode != 0:
+        raise AssertionError(f"snakemake failed ({result.returncode}):\n{result.stdout[-4000:]}\n{result.stderr[-4000:]}")
+    return result
+
+
+def planned_jobs(workdir: Path, *targets: str) -> dict[str, int]:
+    """The jobs a dry run would execute: rule name -> count (from its 'Job stats' table)."""
+    out = snakemake(workdir, "-n", *targets).stdout
+    jobs, in_table = {}, False
+    for line in out.splitlines():
+        words = line.split()
+        if words[:2] == ["job", "count"]:
+            in_table = True
+        elif in_table and words and words[0] == "total":
+            break
+        elif in_table and len(words) == 2 and words[1].isdigit():
+            jobs[words[0]] = int(words[1])
+    return jobs
+
+
+def write_config(workdir: Path, **changes: object) -> None:
+    config = yaml.safe_load((REPO / "config" / "test.yaml").read_text())
+    config.update(changes)
+    (workdir / "test.yaml").write_text(yaml.safe_dump(config))
+
+
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A workdir where the whole 4-height chain has run once."""
+    workdir = tmp_path_factory.mktemp("workflow")
+    write_config(workdir)
+    snakemake(workdir, TARGET)
+    return workdir
+
+
+def copy_run(finished: Path, tmp_path: Path) -> Path:
+    workdir = tmp_path / "run"
+    shutil.copytree(finished, workdir, symlinks=True)  # copy2 keeps mtimes, so nothing looks outdated
+    return workdir
+
+
+def test_chain_runs_from_nothing_and_records_provenance(finished_run: Path) -> None:
+    lines = (finished_run / TARGET).read_text().splitlines()
+    assert lines[0].startswith("# g2a provenance:")
+    sequences = [line.split(",")[1] for line in lines[2:]]
+    assert sequences == ["uav02", "uav03", "uav04", "uav_test2"]
+    for i in range(1, 5):
+        assert (finished_run / f"results/synth/ours/N{i}.pt").is_file()
+        assert (finished_run / f"results/synth/benchmarks/ours/train_{i}.tsv").is_file()
+    assert not list((finished_run / "results/synth/.state").rglob("*.state")), "states are removed when done"
+    assert planned_jobs(finished_run, TARGET) == {}, "a finished chain plans nothing"
+
+
+def test_changing_stage_k_reruns_exactly_its_descendants(finished_run: Path, tmp_path: Path) -> None:
+    workdir = copy_run(finished_run, tmp_path)
+    write_config(workdir, stages={"3": {"iterations": 5}})
+    assert planned_jobs(workdir, TARGET) == {"train_3": 1, "pseudolabel_4": 1, "train_4": 1, "eval_4": 1}
+
+    untouched = [*sorted((workdir / "results/synth/frames").glob("*.h5")),
+                 *(workdir / f"results/synth/ours/N{i}.pt" for i in (1, 2)),
+                 *(workdir / f"results/synth/ours/shards/{name}.h5" for name in ("X2_by_N1", "X2_by_N2", "X3_by_N2"))]
+    before = {path: (path.read_bytes(), path.stat().st_mtime_ns) for path in untouched}
+    old_n3 = (workdir / "results/synth/ours/N3.pt").read_bytes()
+    snakemake(workdir, TARGET)
+    for path, (content, mtime) in before.items():
+        assert path.read_bytes() == content and path.stat().st_mtime_ns == mtime, path
+    assert (workdir / "results/synth/ours/N3.pt").read_bytes() != old_n3
+
+
+def test_swapped_hyperparameters_are_noticed(finished_run: Path, tmp_path: Path) -> None:
+    workdir = copy_run(finished_run, tmp_path)
+    config = yaml.safe_load((workdir / "test.yaml").read_text())
+    train = config["train"]
+    train["batch_labelled"], train["batch_unlabelled"] = 3, 2  # was 2, 2
+    (workdir / "test.yaml").write_text(yaml.safe_dump(config))
+    assert set(planned_jobs(workdir, TARGET)) >= {"train_1", "train_2", "train_3", "train_4"}
+
+
+def test_killed_training_resumes_from_its_saved_state(finished_run: Path, tmp_path: Path) -> None:
+    workdir = copy_run(finished_run, tmp_path)
+    write_config(workdir, stages={"2": {"iterations": 60, "checkpoint_every": 5}})
+    state = workdir / "results/synth/.state/ours/N2.state"
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    command = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--profile",
+               str(REPO / "profiles" / "default"), "results/synth/ours/N2.pt", "--configfile",
+               str(workdir / "test.yaml")]
+    process = subprocess.Popen(command, cwd=workdir, env=env, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + 300
+    while not state.is_file() and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.2)
+    time.sleep(0.3)
+    os.killpg(process.pid, signal.SIGKILL)  # the whole workflow, training job included
+    process.wait()
+    assert state.is_file(), "the stage saved a resumable state before it was killed"
+    assert not (workdir / "results/synth/ours/N2.pt").exists()
+
+    snakemake(workdir, "--unlock")
+    snakemake(workdir, "results/synth/ours/N2.pt")  # the default profile sets --rerun-incomplete
+    log = (workdir / "results/synth/logs/ours/train_2.log").read_text()
+    assert "resuming N2.pt from iteration" in log
+    resumed = (workdir / "results/synth/ours/N2.pt").read_bytes()
+    assert not state.exists()
+
+    snakemake(workdir, "-R", "train_2", "--until", "train_2")  # the same stage, uninterrupted
+    assert "resuming" not in (workdir / "results/synth/logs/ours/train_2.log").read_text()
+    assert (workdir / "results/synth/ours/N2.pt").read_bytes() == resumed
+
+
+def test_missing_real_dataset_fails_at_once_with_where_to_put_it(tmp_path: Path) -> None:
+    write_config(tmp_path)
+    result = snakemake(tmp_path, "-n", "results/airsim/eval_N10.csv", check=False)
+    text = result.stdout + result.stderr
+    assert result.returncode != 0
+    assert "data/airsim not found" in text and "results/synth/eval_N10.csv" in text
+
+
+def test_invalid_config_is_rejected_by_the_schema(tmp_path: Path) -> None:
+    write_config(tmp_path, train={"lr": -0.5})
+    result = snakemake(tmp_path, "-n", TARGET, check=False)
+    assert result.returncode != 0
+    assert "lr" in result.stdout + result.stderr
+
+
+def test_height_beyond_the_dataset_is_a_clear_error(finished_run: Path, tmp_path: Path) -> None:
+    write_config(tmp_path)
+    result = snakemake(tmp_path, "-n", "results/synth/eval_N7.csv", check=False)
+    assert result.returncode != 0
+    assert "has 4 heights, so there is no stage N7" in result.stdout + result.stderr
