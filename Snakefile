@@ -17,11 +17,14 @@ validate(config, "workflow/schemas/config.schema.json")
 wildcard_constraints:
     dataset="[A-Za-z0-9_-]+",
     frame_list="[A-Za-z0-9_.-]+",
+    chain="ours|ablations/[a-z0-9_]+",
+    eval_dir="(ablations/[a-z0-9_]+/)?",
 
 
 include: "workflow/rules/common.smk"
 include: "workflow/rules/data.smk"
 include: "workflow/rules/chain.smk"
+include: "workflow/rules/baselines.smk"
 include: "workflow/rules/report.smk"
 
 

@@ -111,3 +111,14 @@ pseudolabel:
 
 eval:
   batch_size: 32
+
+baselines:                # the comparison models, trained from scratch once each
+  train: {iterations: 1500}
+
+ablations:                # chains beside the method: results/<ds>/ablations/<name>/eval_N<i>.csv
+  no_mixview: {train: {unlabelled_loss: none}}           # nearest-neighbour pseudo-labels alone
+  no_nearest_neighbour: {nearest_neighbour: false}       # Ψ_i = heights 1..i-1 only, U_i for MixView
+  interval_2: {interval: 2}                              # heights 1, 3, 5, 7, 9 (paper Table 7)
+  interval_3: {interval: 3}                              # heights 1, 4, 7, 10
+  mixview_public: {train: {unlabelled_loss: mixview_public}}  # the public code's MixView
+  scratch: {train: {init: scratch}}                      # every stage from scratch, as the paper

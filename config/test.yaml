@@ -32,3 +32,5 @@ train:
 stages: {}
 pseudolabel: {batch_size: 8, confidence: null}
 eval: {batch_size: 8}
+baselines:
+  train: {iterations: 4}

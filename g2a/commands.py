@@ -143,7 +143,7 @@ def run_train(args: argparse.Namespace) -> int:
         from g2a.io import sha256_file
 
         init_state, _ = load_checkpoint(Path(args.init))
-        assembled.inputs["init"] = sha256_file(args.init)
+        assembled.inputs[str(args.init)] = sha256_file(args.init)
     out = Path(args.out)
     dataset = config["datasets"].get(assembled.dataset, {})
     job = StageJob(
@@ -162,27 +162,32 @@ def run_train(args: argparse.Namespace) -> int:
 
 # --- pseudolabel ---------------------------------------------------------------------------------------
 def register_pseudolabel(sub: argparse._SubParsersAction, add_config: AddConfig) -> None:
-    p = sub.add_parser("pseudolabel", help="label a frame store with a checkpoint (X_i = N_{i-1}(U_i))")
+    p = sub.add_parser("pseudolabel", help="label frame stores with a checkpoint (X_i = N_{i-1}(U_i))")
     add_config(p)
     p.add_argument("--checkpoint", required=True)
-    p.add_argument("--frames", required=True, help="frame store of the height to label")
-    p.add_argument("--height", type=float, required=True, help="height of those frames in metres")
-    p.add_argument("--out", required=True, help="label shard to write")
+    p.add_argument("--frames", action="append", required=True, help="frame store to label (repeatable)")
+    p.add_argument("--height", type=float, action="append", required=True,
+                   help="height of those frames in metres (one per --frames)")
+    p.add_argument("--out", action="append", required=True, help="label shard to write (one per --frames)")
     _add_runtime(p)
     p.set_defaults(func=run_pseudolabel)
 
 
 def run_pseudolabel(args: argparse.Namespace) -> int:
     from g2a.config import load_config
+    from g2a.errors import G2AError
     from g2a.pseudolabel import pseudolabel
 
+    if not len(args.frames) == len(args.height) == len(args.out):
+        raise G2AError("give one --height and one --out for each --frames")
     config = load_config(args.config)
     options = config.get("pseudolabel", {})
     device = _runtime(args, config)
-    out = pseudolabel(Path(args.checkpoint), Path(args.frames), Path(args.out), height=args.height,
-                      device=device, batch_size=options.get("batch_size", 32),
-                      confidence=options.get("confidence"), progress=not args.no_progress)
-    print(f"wrote {out}")
+    for frames, height, out in zip(args.frames, args.height, args.out, strict=True):
+        written = pseudolabel(Path(args.checkpoint), Path(frames), Path(out), height=height, device=device,
+                              batch_size=options.get("batch_size", 32), confidence=options.get("confidence"),
+                              progress=not args.no_progress)
+        print(f"wrote {written}")
     return 0
 
 
@@ -225,11 +230,13 @@ def register_plot(sub: argparse._SubParsersAction, add_config: AddConfig) -> Non
                    help="a model's eval CSV; the first is the baseline of the RAI column; repeatable")
     p.add_argument("--plot", required=True, help="PNG to write")
     p.add_argument("--table", required=True, help="summary CSV to write")
+    p.add_argument("--markdown", help="also write the summary as a Markdown table here")
     p.set_defaults(func=run_plot)
 
 
 def run_plot(args: argparse.Namespace) -> int:
-    from g2a.report import plot_miou_vs_height, summary_table, write_table
+    from g2a.io import atomic_path
+    from g2a.report import markdown_table, plot_miou_vs_height, summary_table, write_table
 
     evals = {}
     for text in args.eval:
@@ -238,10 +245,27 @@ def run_plot(args: argparse.Namespace) -> int:
     table = summary_table(evals)
     write_table(Path(args.table), table)
     plot_miou_vs_height(evals, Path(args.plot))
-    for row in table:
-        print(row)
+    text = markdown_table(table)
+    if args.markdown:
+        with atomic_path(args.markdown) as tmp:
+            tmp.write_text(text)
+    print(text, end="")
+    return 0
+
+
+# --- provenance ----------------------------------------------------------------------------------------
+def register_provenance(sub: argparse._SubParsersAction, add_config: AddConfig) -> None:
+    p = sub.add_parser("provenance", help="print what made an output, back to the raw data")
+    p.add_argument("file", help="a frame store, label shard, checkpoint or eval CSV")
+    p.set_defaults(func=run_provenance)
+
+
+def run_provenance(args: argparse.Namespace) -> int:
+    from g2a.trace import trace
+
+    print("\n".join(trace(Path(args.file))))
     return 0
 
 
 REGISTRY = [register_synth, register_prepare, register_inspect, register_pseudolabel, register_train, register_eval,
-            register_plot]
+            register_plot, register_provenance]

@@ -60,7 +60,7 @@ def _row(target: EvalTarget, frames: int, matrix: np.ndarray, classes: list[str]
 def write_eval_csv(path: Path, rows: list[dict[str, Any]], checkpoint: Path, model_name: str) -> Path:
     """Write the rows as CSV; a first `#` line records the provenance (read with comment='#')."""
     attrs = provenance_attrs(kind="eval", config={"model": model_name},
-                             inputs={"checkpoint": sha256_file(checkpoint)})
+                             inputs={str(checkpoint): sha256_file(checkpoint)})
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as handle:
         handle.write(f"# g2a provenance: {json.dumps(attrs, sort_keys=True)}\n")
         writer = csv.DictWriter(handle, fieldnames=["model", *rows[0].keys()])

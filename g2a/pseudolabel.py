@@ -38,11 +38,12 @@ def pseudolabel(checkpoint: Path, store: Path, out: Path, *, height: float, devi
         start += len(predicted)
         bar.update(len(predicted))
     bar.close()
-    inputs = {"checkpoint": sha256_file(checkpoint), "frame_store": str(frames.attrs["content_sha256"])}
+    producer_sha, store_sha = sha256_file(checkpoint), str(frames.attrs["content_sha256"])
+    inputs = {str(checkpoint): producer_sha, str(store): store_sha}
     attrs = provenance_attrs(kind="label_shard", config={"confidence": confidence}, inputs=inputs)
     attrs.update({
-        "producer_checkpoint_sha256": inputs["checkpoint"],
-        "frame_store_sha256": inputs["frame_store"],
+        "producer_checkpoint_sha256": producer_sha,
+        "frame_store_sha256": store_sha,
         "frame_store": str(store),
         "height": float(height),
         "dataset": str(frames.attrs["dataset"]),

@@ -48,6 +48,16 @@ def write_table(path: Path, table: list[dict[str, object]]) -> None:
         writer.writerows(table)
 
 
+def markdown_table(table: list[dict[str, object]]) -> str:
+    """The summary table as Markdown (for the README and the report)."""
+    columns = list(table[0])
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    for row in table:
+        cells = [f"{v:.3f}" if isinstance(v, float) else str(v) for v in (row.get(c, "") for c in columns)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def plot_miou_vs_height(evals: dict[str, Path], out: Path) -> None:
     """One line per model: mIoU of each flight height (the random-height test sequence is left out)."""
     import matplotlib

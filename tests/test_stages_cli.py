@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 from pathlib import Path
 
 import h5py
@@ -50,7 +51,7 @@ def test_stage_chain_through_the_cli(tmp_path: Path, layout: str, capsys: pytest
          "--unlabelled", str(uav02), "--out", str(n2))
     _, provenance = load_checkpoint(n2)
     inputs = json.loads(provenance["inputs_json"])
-    assert {"frames:uav02.h5", "shard:X2_by_N1.h5"} <= set(inputs)
+    assert {str(uav02), str(shard), str(ground)} <= set(inputs)
     assert provenance["stage"] == "N2" and provenance["dataset"] == "fixture"
 
     eval_store = frames / ("uav02.h5" if layout == "airsim" else "uav02_test_gt.h5")
@@ -61,6 +62,15 @@ def test_stage_chain_through_the_cli(tmp_path: Path, layout: str, capsys: pytest
     rows = list(csv.DictReader(lines[1:]))
     assert rows[0]["sequence"] == "uav02" and 0.0 <= float(rows[0]["miou"]) <= 1.0
     assert "iou_Plant" in rows[0]
+
+    capsys.readouterr()
+    _run("provenance", str(out))
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith(f"{out}  [eval")
+    text = "\n".join(lines)
+    for made_from in (n2, shard, n1, ground, uav02):
+        assert str(made_from) in text, made_from
+    assert "raw data: " in text and "CHANGED" not in text
 
 
 def test_shard_of_another_frame_store_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -101,3 +111,17 @@ def test_checkpoint_of_another_dataset_is_refused_by_pseudolabel(tmp_path: Path,
                    str(frames / "uav02.h5"), "--height", "2", "--out", str(tmp_path / "X.h5")])
     err = capsys.readouterr().err
     assert status == 2 and "13 classes instead of 9" in err
+
+
+def test_provenance_flags_an_input_that_changed_since(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    config = str(_config(tmp_path))
+    frames = tmp_path / "frames"
+    _run("prepare", "--config", config, "--dataset", "fixture", "--out", str(frames))
+    n1 = tmp_path / "N1.pt"
+    _run("train", "--config", config, "--threads", "1", "--no-progress", "--stage", "N1", "--labelled",
+         str(frames / "car00.h5"), "--settings", json.dumps({"unlabelled_loss": "none", "iterations": 1}),
+         "--out", str(n1))
+    shutil.copy(frames / "uav02.h5", frames / "car00.h5")  # the store is rebuilt from other images
+    capsys.readouterr()
+    _run("provenance", str(n1))
+    assert f"{frames / 'car00.h5'}  [CHANGED since" in capsys.readouterr().out

@@ -25,7 +25,8 @@ def snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.Compl
                str(REPO / "profiles" / "default"), *args, "--configfile", str(workdir / "test.yaml")]
     result = subprocess.run(command, cwd=workdir, env=env, capture_output=True, text=True, timeout=900)
     if check and result.returncode != 0:
-        raise AssertionError(f"snakemake failed ({result.returncode}):\n{result.stdout[-4000:]}\n{result.stderr[-4000:]}")
+        raise AssertionError(f"snakemake failed ({result.returncode}):\n{result.stdout[-4000:]}\n"
+                             f"{result.stderr[-4000:]}")
     return result
 
 
@@ -152,4 +153,4 @@ def test_height_beyond_the_dataset_is_a_clear_error(finished_run: Path, tmp_path
     write_config(tmp_path)
     result = snakemake(tmp_path, "-n", "results/synth/eval_N7.csv", check=False)
     assert result.returncode != 0
-    assert "has 4 heights, so there is no stage N7" in result.stdout + result.stderr
+    assert "so there is no stage N7" in result.stdout + result.stderr

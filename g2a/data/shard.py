@@ -10,6 +10,7 @@ from typing import Any
 import h5py
 import numpy as np
 
+from g2a.data.store import plain_attrs
 from g2a.errors import DataError, StaleInputError
 from g2a.io import atomic_path, sha256_arrays
 
@@ -41,14 +42,14 @@ def read_label_shard(path: Path) -> LabelShard:
     """Read a shard, refusing files that are not complete g2a label shards."""
     try:
         with h5py.File(path, "r") as handle:
-            attrs = dict(handle.attrs)
+            attrs = plain_attrs(handle)
             if attrs.get("g2a_kind") != SHARD_KIND or "labels" not in handle:
                 raise DataError("not a g2a label shard", path=path, fix="delete it and rerun the workflow")
             labels = handle["labels"][...]
     except OSError as error:
         raise DataError(f"unreadable label shard ({error})", path=path,
                         fix="delete it and rerun the workflow") from None
-    return LabelShard(labels, {k: (v.item() if hasattr(v, "item") else v) for k, v in attrs.items()})
+    return LabelShard(labels, attrs)
 
 
 def check_shard_matches(shard: LabelShard, path: Path, store_attrs: dict[str, Any]) -> None:

@@ -178,7 +178,7 @@ def _h5_value(value: Any) -> Any:
     return value
 
 
-def _py_value(value: Any) -> Any:
+def plain_value(value: Any) -> Any:
     """An attribute value as plain Python (arrays become tuples, numpy scalars Python scalars)."""
     if isinstance(value, np.ndarray):
         return tuple(v.item() for v in value.ravel())
@@ -207,14 +207,14 @@ def open_frame_store(path: str | Path) -> Iterator[h5py.File]:
 def store_attrs(path: str | Path) -> dict[str, Any]:
     """A store's attributes (checked, as plain Python values) without reading its frames."""
     with open_frame_store(path) as handle:
-        return _attrs(handle)
+        return plain_attrs(handle)
 
 
 def read_frame_store(path: str | Path, *, verify: bool = False) -> FrameStore:
     """Read a whole store into memory; `verify` recomputes content_sha256 and compares it."""
     path = Path(path)
     with open_frame_store(path) as handle:
-        attrs = _attrs(handle)
+        attrs = plain_attrs(handle)
         try:
             images = handle["images"][()]
             labels = handle["labels"][()] if attrs["labelled"] else None
@@ -229,14 +229,15 @@ def read_frame_store(path: str | Path, *, verify: bool = False) -> FrameStore:
     return FrameStore(images=images, labels=labels, frames=frames, attrs=attrs)
 
 
-def _attrs(handle: h5py.File) -> dict[str, Any]:
-    return {key: _py_value(value) for key, value in handle.attrs.items()}
+def plain_attrs(handle: h5py.File | h5py.Dataset) -> dict[str, Any]:
+    """The HDF5 attributes of a file or dataset as plain Python values."""
+    return {key: plain_value(value) for key, value in handle.attrs.items()}
 
 
 def _check_structure(handle: h5py.File, path: Path) -> None:
     """Raise DataError unless the file is a complete g2a frame store with consistent datasets."""
     try:
-        kind = _py_value(handle.attrs.get("g2a_kind"))
+        kind = plain_value(handle.attrs.get("g2a_kind"))
         if kind != STORE_KIND:
             raise DataError(f"not a g2a frame store (g2a_kind={kind!r})", path=path, fix=REBUILD_FIX)
         missing = [key for key in REQUIRED_ATTRS if key not in handle.attrs]

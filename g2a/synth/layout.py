@@ -188,7 +188,7 @@ class TileBuilder:
         """Hedge, fence, wall or nothing along a plot's front, with an optional gap (driveway)."""
         kind = self.rng.choice(4, p=[0.50, 0.25, 0.12, 0.13])
         pieces = [(xa + 0.3, xb - 0.3)] if gap is None else [(xa + 0.3, gap[0]), (gap[1], xb - 0.3)]
-        height = {0: self.u(1.0, 3.2), 1: self.u(0.9, 1.9), 2: self.u(0.7, 2.3)}.get(int(kind), 0.0)
+        height = {0: self.u(1.2, 5.5), 1: self.u(1.0, 2.4), 2: self.u(1.0, 3.5)}.get(int(kind), 0.0)
         colour = (pal.vary(self.rng, pal.HEDGE, 0.12) if kind == 0 else pal.pick(self.rng, pal.FENCES)
                   if kind == 1 else pal.pick(self.rng, pal.WALLS))
         style = (self.u(0.15, 0.3), self.u(0.5, 0.8), 0.0, float(self.chance(0.3)))
@@ -234,13 +234,12 @@ class TileBuilder:
         hx0, hx1 = (dx0 + drive_w + 1.0, xb - 1.0) if left_drive else (xa + 1.0, dx0 - 1.0)
         if hx1 - hx0 > 5.0:
             hx1 = min(hx1, hx0 + self.u(8.0, 16.0)) if width > 18 else hx1
-            floors = int(self.rng.choice([1, 2, 2, 2, 3]))
-            wall_h = floors * self.u(2.7, 3.1) + self.u(0.2, 0.6)
+            wall_h = self.u(3.0, 12.0)  # eaves spread evenly over 3-12 m: each metre of height sees more roofs
             self.building(hx0, hx1, s * (b + setback), s * (b + setback + depth), wall_h, gable=self.chance(0.65))
         if self.chance(0.45):  # garage at the end of the driveway
             gq = b + setback + self.u(0.5, 2.0)
             wall = pal.pick(self.rng, pal.WALLS)
-            self.out.box((dx0 - 0.3, s * gq, 0.0), (dx0 + drive_w + 0.3, s * (gq + 6.0), self.u(2.4, 3.3)),
+            self.out.box((dx0 - 0.3, s * gq, 0.0), (dx0 + drive_w + 0.3, s * (gq + 6.0), self.u(2.4, 4.5)),
                          BUILDING, wall, pal.pick(self.rng, pal.FLAT_ROOFS), tex=WALL, par=(9.0, 9.0, 0.0, 0.0))
         elif self.chance(0.4):
             self.car(dx0 + drive_w / 2, s * (b + self.u(1.5, setback)), along_x=False)
@@ -250,10 +249,10 @@ class TileBuilder:
         if back + 9.0 < HALF_Y and self.chance(0.6):  # a house of the next street, seen over the yards
             bx = self.u(xa + 0.5, max(xb - 10.0, xa + 1.0))
             self.building(bx, min(bx + self.u(8.0, 14.0), xb - 0.5), s * back, s * (back + self.u(8.0, 10.0)),
-                          int(self.rng.choice([1, 2, 2])) * self.u(2.8, 3.1) + 0.4, gable=self.chance(0.7))
+                          self.u(3.0, 15.0), gable=self.chance(0.7))
         if self.chance(0.35):  # shed in the back yard
             sx, sq = self.u(xa + 1.0, xb - 4.0), b + setback + depth + self.u(3.0, 12.0)
-            self.out.box((sx, s * sq, 0.0), (sx + self.u(2.0, 3.5), s * (sq + self.u(2.0, 3.0)), self.u(2.0, 2.8)),
+            self.out.box((sx, s * sq, 0.0), (sx + self.u(2.0, 3.5), s * (sq + self.u(2.0, 3.0)), self.u(2.0, 4.0)),
                          BUILDING, pal.pick(self.rng, pal.FENCES), pal.pick(self.rng, pal.ROOFS), tex=PLAIN)
         if self.chance(0.5):  # fence between plots
             style = (self.u(0.15, 0.3), self.u(0.5, 0.8), 1.0, float(self.chance(0.4)))
@@ -297,7 +296,7 @@ class TileBuilder:
         self.paint.side_rect(xa, xb, s, b, b + setback, GROUND, pal.vary(self.rng, pal.PAVING, 0.08))
         depth = self.u(12.0, 22.0)
         self.paint.side_rect(xa, xb, s, b + setback + depth, HALF_Y, GROUND, pal.vary(self.rng, pal.ASPHALT, 0.1))
-        height = float(self.rng.choice([self.u(4.0, 6.0), self.u(6.0, 10.0), self.u(10.0, 16.0)], p=[0.3, 0.4, 0.3]))
+        height = self.u(4.0, 20.0)
         self.building(xa + 0.5, xb - 0.5, s * (b + setback), s * (b + setback + depth), height, gable=False,
                       shop=True)
         for _ in range(int(self.rng.integers(0, 3))):  # units on the flat roof
@@ -395,11 +394,11 @@ class TileBuilder:
                          pal.darker(wall, 0.7), tex=BRICK)
 
     def tree(self, x: float, y: float, small: bool = False, street: bool = False) -> None:
-        """A tree: a trunk and one or two ellipsoid crowns; crown bottoms at 1.5-6 m."""
+        """A tree: a trunk and one or two ellipsoid crowns; crown bottoms spread over 2-10 m (small: 1.8-5 m)."""
         if self.chance(0.18) and not street:  # conifer
             bottom, crown_h, radius = self.u(0.3, 2.0), self.u(5.0, 10.0), self.u(1.0, 2.0)
         else:
-            bottom = self.u(1.6, 4.0) if small else self.u(2.0, 6.0)
+            bottom = self.u(1.8, 5.0) if small else self.u(2.0, 10.0)
             crown_h = self.u(2.5, 4.5) if small else self.u(3.5, 8.0)
             radius = self.u(1.5, 2.8) if small else self.u(2.2, 4.8)
         if street:
@@ -424,7 +423,7 @@ class TileBuilder:
 
     def car(self, x: float, y: float, along_x: bool = True) -> None:
         """A parked car centred at (x, y): body and cabin boxes; sometimes a van or a truck."""
-        kind = int(self.rng.choice(4, p=[0.62, 0.2, 0.13, 0.05]))
+        kind = int(self.rng.choice(4, p=[0.55, 0.22, 0.15, 0.08]))
         length, width, body_h, cab_h, cab_frac = (
             (self.u(4.1, 4.8), self.u(1.72, 1.9), self.u(0.75, 0.9), self.u(0.5, 0.6), 0.55),
             (self.u(4.4, 4.9), self.u(1.8, 1.95), self.u(0.95, 1.05), self.u(0.65, 0.75), 0.62),
@@ -483,7 +482,7 @@ class TileBuilder:
     def _verge_hedge(self, side_index: int, s: int, crossing: tuple[float, float] | None) -> None:
         """A clipped hedge along the verge, with gaps: it hides the sidewalk and yards at low heights."""
         q = self.p.road_half + 0.45
-        height, depth = self.u(0.8, 1.6), self.u(0.6, 0.9)
+        height, depth = self.u(1.0, 3.0), self.u(0.6, 0.9)
         colour = pal.vary(self.rng, pal.HEDGE, 0.1)
         for xa, xb in self._segments(crossing, side_index):
             x = xa + 1.0
@@ -531,12 +530,14 @@ class TileBuilder:
             self.out.box((x, s * q, 0.0), (x + 0.9, s * (q + 0.5), 1.3), OTHERS, pal.pick(self.rng, pal.METAL))
 
     def _parked_cars(self, side_index: int, s: int, crossing: tuple[float, float] | None) -> None:
-        if not self.chance(0.5):
+        # Few cars on the right (the camera's lane side, a couple of metres away: their roofs come into
+        # view between 1.5 and 3 m and would dominate the change over the lowest heights), more across.
+        if not self.chance(0.2 if s < 0 else 0.6):
             return
         q = self.p.road_half - self.p.parking / 2 - 0.1
         x = self.x0 + self.u(0.0, 6.0)
         while x < self.x1 - 3.0:
-            if self._clear_of(crossing, x, 2.0) and self.chance(0.2):
+            if self._clear_of(crossing, x, 2.0) and self.chance(0.2 if s < 0 else 0.3):
                 self.car(x + 2.5, s * q + self.u(-0.15, 0.15), along_x=True)
             x += self.u(5.6, 8.0)
 
@@ -546,7 +547,7 @@ class TileBuilder:
             q = HALF_Y + self.u(2.0, 12.0)
             r = self.u(3.0, 6.0)
             col = pal.pick(self.rng, pal.LEAVES, pal.LEAF_WEIGHTS, 0.1)
-            bottom = self.u(1.0, 4.0)
+            bottom = self.u(1.0, 8.0)
             ch = self.u(6.0, 12.0)
             self.out.ellipsoid((float(x), s * q, bottom + ch / 2), (r, r, ch / 2), PLANT, col, tex=LEAF,
                                par=(self.u(0, 100), 0.0, 0.0, 0.0))

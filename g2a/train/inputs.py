@@ -31,13 +31,13 @@ class LabelledSource:
 @dataclass
 class AssembledData:
     data: StageData
-    inputs: dict[str, str] = field(default_factory=dict)  # input name -> content hash
+    inputs: dict[str, str] = field(default_factory=dict)  # input path -> content hash
     dataset: str = ""
 
 
 def _labelled(source: LabelledSource, inputs: dict[str, str]) -> tuple[np.ndarray, np.ndarray, dict]:
     frames = read_frame_store(source.store)
-    inputs[f"frames:{source.store.name}"] = str(frames.attrs["content_sha256"])
+    inputs[str(source.store)] = str(frames.attrs["content_sha256"])
     if source.shard is None:
         if frames.labels is None:
             raise DataError("frame store has no labels to train on", path=source.store,
@@ -45,7 +45,7 @@ def _labelled(source: LabelledSource, inputs: dict[str, str]) -> tuple[np.ndarra
         return frames.images, frames.labels, frames.attrs
     shard = read_label_shard(source.shard)
     check_shard_matches(shard, source.shard, frames.attrs)
-    inputs[f"shard:{source.shard.name}"] = str(shard.attrs["content_sha256"])
+    inputs[str(source.shard)] = str(shard.attrs["content_sha256"])
     return frames.images, shard.labels, frames.attrs
 
 
@@ -62,7 +62,7 @@ def assemble(labelled: list[LabelledSource], unlabelled: list[Path]) -> Assemble
     unlabelled_parts = []
     for store in unlabelled:
         frames = read_frame_store(store)
-        inputs[f"frames:{store.name}"] = str(frames.attrs["content_sha256"])
+        inputs[str(store)] = str(frames.attrs["content_sha256"])
         unlabelled_parts.append(frames.images)
         metas.append((store, frames.attrs))
     _check_consistent(metas)

@@ -1,20 +1,7 @@
 # The progressive chain (Algorithm 1): for each height i, pseudolabel_i -> train_i -> eval_i.
-# Stage 1 is Ground-only N_1 (height 1's ground truth, no MixView).
-
-
-def train_hyperparameters(wildcards, i):
-    """One dict param: Snakemake compares it as a whole, so swapped values are noticed."""
-    return {"train": stage_settings_dict(config, i), "model": config.get("model", {})}
-
-
-def warm_start(i):
-    """Stage i starts from N_{i-1}'s weights (train.init: warm)."""
-    return i >= 2 and stage_settings_dict(config, i).get("init", "scratch") == "warm"
-
-
-def labelled_args(wildcards, input, i):
-    c = chain_of(wildcards)
-    return " ".join(f"--labelled {store}" + (f"={shard}" if shard else "") for store, shard in c.psi(i))
+# Stage 1 is Ground-only N_1 (height 1's ground truth, no MixView), shared by every chain.
+# {chain} is "ours" (the method) or "ablations/<variant>" (config `ablations:`); the main chain's evals are
+# results/{dataset}/eval_N{i}.csv, an ablation's results/{dataset}/ablations/<variant>/eval_N{i}.csv.
 
 
 for _i in range(1, MAX_STAGES + 1):
@@ -24,36 +11,36 @@ for _i in range(1, MAX_STAGES + 1):
             name:
                 f"pseudolabel_{_i}"
             input:
-                checkpoint=f"results/{{dataset}}/{MAIN_CHAIN}/N{_i - 1}.pt",
+                checkpoint=lambda wc, i=_i: chain_of(wc).checkpoint(i - 1),
                 frames=lambda wc, i=_i: chain_of(wc).train_frames(i),
                 refresh_frames=lambda wc, i=_i: [chain_of(wc).train_frames(i - 1)] if i - 1 >= 2 else [],
             output:
-                nearest=f"results/{{dataset}}/{MAIN_CHAIN}/shards/X{_i}_by_N{_i - 1}.h5",
-                refresh=[f"results/{{dataset}}/{MAIN_CHAIN}/shards/X{_i - 1}_by_N{_i - 1}.h5"] if _i - 1 >= 2 else [],
+                nearest=f"results/{{dataset}}/{{chain}}/shards/X{_i}_by_N{_i - 1}.h5",
+                refresh=[f"results/{{dataset}}/{{chain}}/shards/X{_i - 1}_by_N{_i - 1}.h5"] if _i - 1 >= 2 else [],
             params:
+                config=CONFIG_FILE,
                 height=lambda wc, i=_i: chain_of(wc).height(i).height,
-                refresh_height=lambda wc, i=_i: chain_of(wc).height(i - 1).height,
+                # the shell text is formatted when the job runs: bind the per-height parts here, not in it
+                refresh=lambda wc, input, output, i=_i: (
+                    f"--frames {input.refresh_frames} --height {chain_of(wc).height(i - 1).height} "
+                    f"--out {output.refresh}" if output.refresh else ""
+                ),
                 options=config.get("pseudolabel", {}),
                 code=source_hash("pseudolabel"),
             log:
-                f"results/{{dataset}}/logs/{MAIN_CHAIN}/pseudolabel_{_i}.log",
+                f"results/{{dataset}}/logs/{{chain}}/pseudolabel_{_i}.log",
             benchmark:
-                f"results/{{dataset}}/benchmarks/{MAIN_CHAIN}/pseudolabel_{_i}.tsv"
+                f"results/{{dataset}}/benchmarks/{{chain}}/pseudolabel_{_i}.tsv"
+            conda:
+                "../envs/g2a.yaml"
             threads: THREADS["pseudolabel"]
             resources:
                 mem_mb=4000,
                 runtime=30,
-            run:
-                shell(
-                    "g2a pseudolabel {CONFIG_ARG} --checkpoint {input.checkpoint} --frames {input.frames} "
-                    "--height {params.height} --out {output.nearest} --threads {threads} --no-progress > {log} 2>&1"
-                )
-                if output.refresh:
-                    shell(
-                        "g2a pseudolabel {CONFIG_ARG} --checkpoint {input.checkpoint} --frames {input.refresh_frames} "
-                        "--height {params.refresh_height} --out {output.refresh} --threads {threads} "
-                        "--no-progress >> {log} 2>&1"
-                    )
+            shell:
+                "g2a pseudolabel --config {params.config} --checkpoint {input.checkpoint} "
+                "--frames {input.frames} --height {params.height} --out {output.nearest} {params.refresh} "
+                "--threads {threads} --no-progress > {log} 2>&1"
 
     rule:
         name:
@@ -61,29 +48,32 @@ for _i in range(1, MAX_STAGES + 1):
         input:
             frames=lambda wc, i=_i: sorted({str(store) for store, _ in chain_of(wc).psi(i)}),
             shards=lambda wc, i=_i: [str(shard) for _, shard in chain_of(wc).psi(i) if shard],
-            init=lambda wc, i=_i: [str(chain_of(wc).checkpoint(i - 1))] if warm_start(i) else [],
+            init=lambda wc, i=_i: [str(chain_of(wc).checkpoint(i - 1))] if warm_start(wc, i) else [],
         output:
-            checkpoint=f"results/{{dataset}}/{MAIN_CHAIN}/N{_i}.pt",
-            curve=f"results/{{dataset}}/{MAIN_CHAIN}/N{_i}.curve.csv",
+            checkpoint=f"results/{{dataset}}/{{chain}}/N{_i}.pt",
+            curve=f"results/{{dataset}}/{{chain}}/N{_i}.curve.csv",
         params:
+            config=CONFIG_FILE,
             stage=f"N{_i}",
             hyperparameters=lambda wc, i=_i: train_hyperparameters(wc, i),
-            settings_json=lambda wc, i=_i: json.dumps(stage_settings_dict(config, i)),
+            settings_json=lambda wc, i=_i: json.dumps(chain_of(wc).settings(config, i)),
             labelled=lambda wc, input, i=_i: labelled_args(wc, input, i),
             unlabelled=lambda wc, i=_i: f"--unlabelled {chain_of(wc).train_frames(i)}" if i >= 2 else "",
             init=lambda wc, input: f"--init {input.init}" if input.init else "",
             state=lambda wc, i=_i: chain_of(wc).state(i),
             code=source_hash("train"),
         log:
-            f"results/{{dataset}}/logs/{MAIN_CHAIN}/train_{_i}.log",
+            f"results/{{dataset}}/logs/{{chain}}/train_{_i}.log",
         benchmark:
-            f"results/{{dataset}}/benchmarks/{MAIN_CHAIN}/train_{_i}.tsv"
+            f"results/{{dataset}}/benchmarks/{{chain}}/train_{_i}.tsv"
+        conda:
+            "../envs/g2a.yaml"
         threads: THREADS["train"]
         resources:
             mem_mb=8000,
             runtime=120,
         shell:
-            "g2a train {CONFIG_ARG} --stage {params.stage} {params.labelled} {params.unlabelled} {params.init} --settings '{params.settings_json}' "
+            "g2a train --config {params.config} --stage {params.stage} {params.labelled} {params.unlabelled} {params.init} --settings '{params.settings_json}' "
             "--out {output.checkpoint} --curve {output.curve} --state {params.state} --threads {threads} "
             "> {log} 2>&1"
 
@@ -91,23 +81,26 @@ for _i in range(1, MAX_STAGES + 1):
         name:
             f"eval_{_i}"
         input:
-            checkpoint=f"results/{{dataset}}/{MAIN_CHAIN}/N{_i}.pt",
+            checkpoint=lambda wc, i=_i: chain_of(wc).checkpoint(i),
             frames=lambda wc: [str(store) for _, _, store in chain_of(wc).eval_targets()],
         output:
-            f"results/{{dataset}}/eval_N{_i}.csv",
+            f"results/{{dataset}}/{{eval_dir}}eval_N{_i}.csv",
         params:
+            config=CONFIG_FILE,
             model_name=f"N{_i}",
             targets=lambda wc: " ".join(f"--target {s}:{h}:{p}" for s, h, p in chain_of(wc).eval_targets()),
             options=config.get("eval", {}),
             code=source_hash("eval"),
         log:
-            f"results/{{dataset}}/logs/{MAIN_CHAIN}/eval_{_i}.log",
+            f"results/{{dataset}}/logs/{{eval_dir}}eval_{_i}.log",
         benchmark:
-            f"results/{{dataset}}/benchmarks/{MAIN_CHAIN}/eval_{_i}.tsv"
+            f"results/{{dataset}}/benchmarks/{{eval_dir}}eval_{_i}.tsv"
+        conda:
+            "../envs/g2a.yaml"
         threads: THREADS["eval"]
         resources:
             mem_mb=4000,
             runtime=30,
         shell:
-            "g2a eval {CONFIG_ARG} --checkpoint {input.checkpoint} {params.targets} --model-name {params.model_name} "
+            "g2a eval --config {params.config} --checkpoint {input.checkpoint} {params.targets} --model-name {params.model_name} "
             "--out {output} --threads {threads} --no-progress > {log} 2>&1"

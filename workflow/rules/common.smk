@@ -3,7 +3,14 @@ import json
 from pathlib import Path
 
 from g2a.config import dataset_spec
-from g2a.workflow import Chain, MAIN_CHAIN, freeze_config, source_hash, stage_settings_dict
+from g2a.workflow import (
+    MAIN_CHAIN,
+    Baselines,
+    Chain,
+    baseline_settings_dict,
+    freeze_config,
+    source_hash,
+)
 from g2a.errors import G2AError
 
 RESULTS = Path(config.get("results", "results"))
@@ -14,14 +21,17 @@ DEFAULT_TARGETS = [(name, len(config["datasets"][name]["heights"])) for name in 
 THREADS = config.get("threads", {"train": 2, "pseudolabel": 2, "eval": 2, "prepare": 1, "synth": 2})
 
 
-# the effective config (files + --config overrides), frozen under a content-addressed name for the jobs
-CONFIG_ARG = f"--config {freeze_config(config, RESULTS / '.config')}"
+# the effective config (files + --config overrides) that the jobs' g2a commands read; which settings
+# decide a rerun is told by each rule's params, not by this file
+CONFIG_FILE = str(freeze_config(config, RESULTS / ".config" / "effective.yaml"))
 
 
-def chain_of(wildcards, name=MAIN_CHAIN):
-    """The Chain of the data set named by the job's wildcards (with a clear error for an unknown one)."""
+def chain_of(wildcards, name=None):
+    """The Chain named by the job's wildcards (`chain`, or the folder of an eval CSV; default: ours)."""
+    if name is None:
+        name = wildcards.get("chain") or Chain.name_of_eval_dir(wildcards.get("eval_dir", ""))
     try:
-        return Chain(dataset_spec(config, wildcards.dataset), RESULTS, name)
+        return Chain.from_config(dataset_spec(config, wildcards.dataset), RESULTS, config, name)
     except G2AError as error:
         raise ValueError(str(error)) from None
 
@@ -42,3 +52,29 @@ def check_raw_data(wildcards):
             "or run the synthetic default instead: snakemake --cores 2 results/synth/eval_N10.csv"
         )
     return []
+
+
+def train_hyperparameters(wildcards, i):
+    """One dict param: Snakemake compares it as a whole, so swapped values are noticed."""
+    return {"train": chain_of(wildcards).settings(config, i), "model": config.get("model", {})}
+
+
+def warm_start(wildcards, i):
+    """Stage i starts from N_{i-1}'s weights (train.init: warm)."""
+    return i >= 2 and chain_of(wildcards).settings(config, i).get("init", "scratch") == "warm"
+
+
+def labelled_args(wildcards, input, i):
+    c = chain_of(wildcards)
+    return " ".join(f"--labelled {store}" + (f"={shard}" if shard else "") for store, shard in c.psi(i))
+
+
+def baselines_of(wildcards):
+    return Baselines(chain_of(wildcards))
+
+
+def flight_height_index(wildcards):
+    """Stage index k of the height a Pseudo-Labeling shard labels (2..n)."""
+    k = int(wildcards.k)
+    chain_of(wildcards).height(k)
+    return k

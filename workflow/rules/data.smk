@@ -6,18 +6,21 @@ rule synth:
     output:
         manifest="data/{dataset}/synth.json",
     params:
+        config=CONFIG_FILE,
         options=lambda wc: config["datasets"][wc.dataset].get("synth", {}),
         code=source_hash("synth"),
     log:
         "results/{dataset}/logs/synth.log",
     benchmark:
         "results/{dataset}/benchmarks/synth.tsv"
+    conda:
+        "../envs/g2a.yaml"
     threads: THREADS["synth"]
     resources:
         mem_mb=2000,
         runtime=30,
     shell:
-        "g2a synth {CONFIG_ARG} --dataset {wildcards.dataset} --workers {threads} --force > {log} 2>&1"
+        "g2a synth --config {params.config} --dataset {wildcards.dataset} --workers {threads} --force > {log} 2>&1"
 
 
 rule prepare:
@@ -27,16 +30,19 @@ rule prepare:
     output:
         "results/{dataset}/frames/{frame_list}.h5",
     params:
+        config=CONFIG_FILE,
         spec=lambda wc: {"entry": config["datasets"][wc.dataset]},
         code=source_hash("prepare"),
     log:
         "results/{dataset}/logs/prepare_{frame_list}.log",
     benchmark:
         "results/{dataset}/benchmarks/prepare_{frame_list}.tsv"
+    conda:
+        "../envs/g2a.yaml"
     threads: THREADS["prepare"]
     resources:
         mem_mb=4000,
         runtime=30,
     shell:
-        "g2a prepare {CONFIG_ARG} --dataset {wildcards.dataset} --list {wildcards.frame_list} "
+        "g2a prepare --config {params.config} --dataset {wildcards.dataset} --list {wildcards.frame_list} "
         "--out results/{wildcards.dataset}/frames > {log} 2>&1"

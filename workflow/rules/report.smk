@@ -9,17 +9,20 @@ rule inspect:
         montage=report("results/{dataset}/inspect/montage.png", caption="../report/montage.rst", category="Data"),
         summary="results/{dataset}/inspect/summary.json",
     params:
+        config=CONFIG_FILE,
         code=source_hash("prepare"),
     log:
         "results/{dataset}/logs/inspect.log",
     benchmark:
         "results/{dataset}/benchmarks/inspect.tsv"
+    conda:
+        "../envs/g2a.yaml"
     threads: 1
     resources:
         mem_mb=2000,
         runtime=10,
     shell:
-        "g2a inspect {CONFIG_ARG} {wildcards.dataset} --montage {output.montage} --json {output.summary} > {log} 2>&1"
+        "g2a inspect --config {params.config} {wildcards.dataset} --montage {output.montage} --json {output.summary} > {log} 2>&1"
 
 
 rule plot_miou_vs_height:
@@ -33,16 +36,19 @@ rule plot_miou_vs_height:
                     category="Results"),
         table=report("results/{dataset}/report/miou_table.csv", caption="../report/miou_table.rst",
                      category="Results"),
+        markdown="results/{dataset}/report/miou_table.md",
     params:
         code=source_hash("eval"),
     log:
         "results/{dataset}/logs/plot_miou_vs_height.log",
     benchmark:
         "results/{dataset}/benchmarks/plot_miou_vs_height.tsv"
+    conda:
+        "../envs/g2a.yaml"
     threads: 1
     resources:
         mem_mb=1000,
         runtime=5,
     shell:
-        "g2a plot {CONFIG_ARG} --eval Ground-only={input.ground_only} --eval Ours={input.ours} "
-        "--plot {output.plot} --table {output.table} > {log} 2>&1"
+        "g2a plot --eval Ground-only={input.ground_only} --eval Ours={input.ours} "
+        "--plot {output.plot} --table {output.table} --markdown {output.markdown} > {log} 2>&1"

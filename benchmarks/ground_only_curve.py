@@ -1,0 +1,103 @@
+"""The Ground-only curve of the synthetic street: train N1 on the 1 m view alone, evaluate it at every
+flight height, print the mIoU per height, the relative steps between neighbouring heights and the
+2 -> 10 m drop (the requirement: a steady fall of at least 30 %, every step under 10 %).
+
+Runs the CLI end to end in a work folder: `g2a synth` (into <work>/data), `g2a prepare` (stores),
+`g2a train --stage N1` on car00 (no unlabelled loss), `g2a eval` on uav02..uav10.
+About 6-7 minutes on 2 idle cores at the defaults (200 frames per height, 96x160, 800 iterations).
+
+Example: python benchmarks/ground_only_curve.py --work /tmp/gocurve --threads 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+G2A = [str(Path(sys.executable).with_name("g2a"))]
+
+
+def parse_args() -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--config", type=Path, default=REPO / "config" / "config.yaml")
+    parser.add_argument("--work", type=Path, default=Path("/tmp/gocurve"))
+    parser.add_argument("--frames", type=int, default=200, help="frames per height (default: %(default)s)")
+    parser.add_argument("--iterations", type=int, default=800)
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=None, help="override synth.seed")
+    parser.add_argument("--keep-data", action="store_true", help="reuse <work>/data and its stores if present")
+    return parser.parse_args()
+
+
+def run(cmd: list[str]) -> None:
+    t0 = time.perf_counter()
+    print("$", " ".join(str(c) for c in cmd), flush=True)
+    subprocess.run([str(c) for c in cmd], check=True, cwd=REPO)
+    print(f"  ({time.perf_counter() - t0:.0f} s)", flush=True)
+
+
+def main() -> None:
+    args = parse_args()
+    work = args.work
+    work.mkdir(parents=True, exist_ok=True)
+    config = yaml.safe_load(args.config.read_text())
+    entry = config["datasets"]["synth"]
+    entry["root"] = str(work / "data")
+    entry["synth"]["frames_per_height"] = args.frames
+    entry["synth"]["test_frames"] = 0
+    entry["synth"]["workers"] = args.threads
+    if args.seed is not None:
+        entry["synth"]["seed"] = args.seed
+    entry.pop("test", None)
+    cfg = work / "config.yaml"
+    cfg.write_text(yaml.safe_dump(config, sort_keys=False))
+    heights = [h for h in entry["heights"] if h["height"] > 1]
+    ground = next(h for h in entry["heights"] if h["height"] == 1)["sequence"]
+    stores = work / "frames"
+    t0 = time.perf_counter()
+    if not (args.keep_data and (work / "data" / "synth.json").is_file() and stores.is_dir()):
+        shutil.rmtree(stores, ignore_errors=True)
+        run(G2A + ["synth", "--config", cfg, "--root", work / "data", "--force"])
+        run(G2A + ["prepare", "--config", cfg, "--dataset", "synth", "--out", stores])
+    summary = json.loads((work / "data" / "synth.json").read_text())
+    checkpoint = work / "N1.pt"
+    for stale in work.glob("N1.*"):
+        stale.unlink()
+    settings = json.dumps({"unlabelled_loss": "none", "init": "scratch", "iterations": args.iterations})
+    run(G2A + ["train", "--config", cfg, "--stage", "N1", "--labelled", stores / f"{ground}.h5", "--settings",
+               settings, "--out", checkpoint, "--threads", args.threads, "--device", "cpu", "--no-progress"])
+    targets = []
+    for h in heights:
+        targets += ["--target", f"{h['sequence']}:{h['height']}:{stores / (h['sequence'] + '.h5')}"]
+    out = work / "eval_N1.csv"
+    run(G2A + ["eval", "--config", cfg, "--checkpoint", checkpoint, *targets, "--out", out, "--threads",
+               args.threads, "--device", "cpu", "--no-progress"])
+    rows = list(csv.DictReader(line for line in out.read_text().splitlines() if not line.startswith("#")))
+    rows.sort(key=lambda r: float(r["height"]))
+    print(f"\nGround-only (N1 on {ground}, {args.iterations} it, {args.frames} frames/height), "
+          f"total {time.perf_counter() - t0:.0f} s")
+    print("class shares:", ", ".join(f"{k} {v:.3f}" for k, v in summary["class_shares"].items()))
+    iou_cols = [c for c in rows[0] if c.startswith("iou_")]
+    print("height   mIoU    step  | " + " ".join(f"{c[4:9]:>6}" for c in iou_cols))
+    mious = [float(r["miou"]) for r in rows]
+    for i, r in enumerate(rows):
+        step = "" if i == 0 else f"{mious[i] / mious[i - 1] - 1:+.1%}"
+        print(f"{float(r['height']):5.0f}   {mious[i]:.3f}  {step:>6} | "
+              + " ".join(f"{float(r[c]):6.3f}" for c in iou_cols))
+    steps = [mious[i] / mious[i - 1] - 1 for i in range(1, len(mious))]
+    print(f"2 -> 10 m: {mious[0]:.3f} -> {mious[-1]:.3f} ({mious[-1] / mious[0] - 1:+.1%}); "
+          f"steps {min(steps):+.1%} .. {max(steps):+.1%}; "
+          f"monotone: {all(s < 0 for s in steps)}; all |step| < 10%: {all(abs(s) < 0.10 for s in steps)}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,24 @@
+# The paper's setting, for GPU users: snakemake --configfile config/paper.yaml results/airsim/eval_N10.csv
+# (extends config/config.yaml; needs the real AirSim-Drone / AIRs-Street data, see README "Data").
+# As the authors' code: DeepLabV3+ ResNet-101, output stride 16, SGD 0.01 / 0.9 / 1e-4, poly 0.9,
+# batch 8 + 8 (AirSim-Drone), colour jitter 0.5 and flips, 500 "epochs" x 150 iterations a stage, every
+# stage from scratch (an ImageNet backbone), λ ramping 0 -> 1 over the stage.
+default_datasets: [airsim]
+device: auto
+model:
+  encoder: resnet101
+  encoder_weights: imagenet   # needs the network once; offline, set null or a local weights_file
+  weights_file: null
+  output_stride: 16
+train:
+  iterations: 75000
+  batch_labelled: 8
+  batch_unlabelled: 8
+  init: scratch
+  checkpoint_every: 1000
+stages:
+  "1": {iterations: 75000}
+baselines:
+  train: {iterations: 75000}
+pseudolabel: {batch_size: 16, confidence: null}
+eval: {batch_size: 16}

@@ -1,0 +1,95 @@
+"""`g2a provenance FILE`: what made an output, back to the raw data, with a check of every recorded hash."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from g2a.errors import G2AError
+from g2a.io import sha256_file
+
+
+@dataclass
+class Record:
+    """What one output says about itself."""
+
+    path: Path
+    kind: str
+    version: str
+    config_sha256: str
+    inputs: dict[str, str] = field(default_factory=dict)  # input path -> hash recorded when it was made
+    details: dict[str, Any] = field(default_factory=dict)
+
+
+def _h5_attrs(path: Path) -> dict[str, Any]:
+    import h5py
+
+    from g2a.data.store import plain_attrs
+
+    with h5py.File(path, "r") as handle:
+        return plain_attrs(handle)
+
+
+def read_record(path: Path) -> Record:
+    """The provenance an output file records (frame store, label shard, checkpoint or eval CSV)."""
+    if not path.is_file():
+        raise G2AError("file not found", path=path)
+    if path.suffix == ".h5":
+        attrs = _h5_attrs(path)
+        if attrs.get("g2a_kind") == "frame_store":
+            details = {k: attrs.get(k) for k in ("dataset", "list", "source_root", "source_csv", "source_sha256")}
+            return Record(path, "frame_store", str(attrs.get("g2a_version")), "", {}, details)
+        details = {k: attrs.get(k) for k in ("height", "dataset") if k in attrs}
+        return Record(path, str(attrs.get("g2a_kind")), str(attrs.get("g2a_version")),
+                      str(attrs.get("config_sha256", "")), json.loads(attrs.get("inputs_json", "{}")), details)
+    if path.suffix == ".csv":
+        first = path.read_text().split("\n", 1)[0]
+        if not first.startswith("# g2a provenance: "):
+            raise G2AError("CSV has no g2a provenance line", path=path)
+        attrs = json.loads(first.removeprefix("# g2a provenance: "))
+        return Record(path, attrs["g2a_kind"], attrs["g2a_version"], attrs["config_sha256"],
+                      json.loads(attrs["inputs_json"]))
+    from g2a.models import load_checkpoint
+
+    _, attrs = load_checkpoint(path)
+    details = {k: attrs.get(k) for k in ("stage", "dataset", "seed", "iterations")}
+    return Record(path, "checkpoint", attrs["g2a_version"], attrs["config_sha256"],
+                  json.loads(attrs["inputs_json"]), details)
+
+
+def current_hash(path: Path) -> str | None:
+    """The hash an input is recorded under: content_sha256 for HDF5 stores and shards, file bytes otherwise."""
+    if not path.is_file():
+        return None
+    if path.suffix == ".h5":
+        return str(_h5_attrs(path).get("content_sha256"))
+    return sha256_file(path)
+
+
+def trace(path: Path, indent: int = 0, seen: set[Path] | None = None) -> list[str]:
+    """Lines describing `path` and, indented below it, each of its inputs in turn."""
+    seen = set() if seen is None else seen
+    record = read_record(path)
+    pad = "  " * indent
+    config = f", config {record.config_sha256[:12]}" if record.config_sha256 else ""
+    details = ", ".join(f"{k}={v}" for k, v in record.details.items() if v not in (None, ""))
+    lines = [f"{pad}{path}  [{record.kind}, g2a {record.version}{config}{', ' + details if details else ''}]"]
+    if path in seen:
+        return lines
+    seen.add(path)
+    for input_path, recorded in record.inputs.items():
+        source = Path(input_path)
+        now = current_hash(source)
+        if now is None:
+            lines.append(f"{pad}  {source}  [missing now]")
+            continue
+        if now != recorded:
+            lines.append(f"{pad}  {source}  [CHANGED since: recorded {recorded[:12]}, now {now[:12]}]")
+            continue
+        lines.extend(trace(source, indent + 1, seen))
+    if record.kind == "frame_store":
+        lines.append(f"{pad}  raw data: {record.details.get('source_root')}/{record.details.get('source_csv')} "
+                     f"(sha256 of list and files {str(record.details.get('source_sha256'))[:12]})")
+    return lines

@@ -1,0 +1,113 @@
+"""Which files each stage reads and writes (g2a.workflow), without Snakemake."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from fixtures import fixture_config
+
+from g2a.config import dataset_spec
+from g2a.errors import ConfigError
+from g2a.workflow import Baselines, Chain, baseline_settings_dict, stage_settings_dict
+
+R = Path("results/fixture")
+
+
+@pytest.fixture
+def chain(tmp_path: Path) -> Chain:
+    config = fixture_config(tmp_path, "airsim", heights=(1, 2, 3, 4))
+    return Chain(dataset_spec(config, "fixture"), Path("results"))
+
+
+def test_psi_is_ground_truth_plus_refreshed_plus_nearest_neighbour_labels(chain: Chain) -> None:
+    assert chain.psi(1) == [(R / "frames/car00.h5", None)]
+    assert chain.psi(2) == [(R / "frames/car00.h5", None), (R / "frames/uav02.h5", R / "ours/shards/X2_by_N1.h5")]
+    assert chain.psi(4) == [
+        (R / "frames/car00.h5", None),
+        (R / "frames/uav02.h5", R / "ours/shards/X2_by_N2.h5"),  # refreshed by N_2 after stage 2
+        (R / "frames/uav03.h5", R / "ours/shards/X3_by_N3.h5"),  # refreshed by N_3 after stage 3
+        (R / "frames/uav04.h5", R / "ours/shards/X4_by_N3.h5"),  # nearest neighbour: N_3 labels height 4
+    ]
+
+
+def test_pseudolabel_stage_writes_the_nearest_and_the_refreshed_shard(chain: Chain) -> None:
+    assert chain.pseudolabel_outputs(2) == {"nearest": R / "ours/shards/X2_by_N1.h5"}
+    assert chain.pseudolabel_outputs(4) == {"nearest": R / "ours/shards/X4_by_N3.h5",
+                                            "refresh": R / "ours/shards/X3_by_N3.h5"}
+    produced = {p for i in range(2, 5) for p in chain.pseudolabel_outputs(i).values()}
+    needed = {shard for i in range(1, 5) for _, shard in chain.psi(i) if shard}
+    assert needed <= produced, "every shard a stage reads is made by some pseudolabel stage"
+
+
+def test_eval_covers_every_flight_height_and_the_test_sequence(chain: Chain) -> None:
+    targets = chain.eval_targets()
+    assert [t[0] for t in targets] == ["uav02", "uav03", "uav04", "uav_test2"]
+    assert chain.eval_csv(4) == R / "eval_N4.csv"
+
+
+def test_no_stage_beyond_the_heights(chain: Chain) -> None:
+    with pytest.raises(ConfigError, match="has 4 heights in chain .ours., so there is no stage N5"):
+        chain.psi(5)
+
+
+def test_baselines_train_on_their_methods_data(chain: Chain) -> None:
+    baselines = Baselines(chain)
+    labelled, unlabelled = baselines.sources("pseudo_labeling")
+    assert labelled[1:] == [(R / f"frames/uav0{k}.h5", R / f"baselines/shards/X{k}_by_N1.h5") for k in (2, 3, 4)]
+    assert unlabelled == []
+    labelled, unlabelled = baselines.sources("classmix")
+    assert labelled == [(R / "frames/car00.h5", None)] and len(unlabelled) == 3
+    labelled, _ = baselines.sources("oracle")
+    assert all(shard is None for _, shard in labelled) and len(labelled) == 4
+    assert baselines.checkpoint("ground_only") == chain.checkpoint(1)
+
+
+def test_oracle_needs_labelled_flight_frames(tmp_path: Path) -> None:
+    config = fixture_config(tmp_path, "airs", heights=(1, 2, 3))
+    baselines = Baselines(Chain(dataset_spec(config, "fixture"), Path("results")))
+    with pytest.raises(ConfigError, match="no Oracle"):
+        baselines.sources("oracle")
+
+
+def test_stage_settings_merge_and_ground_only_is_supervised() -> None:
+    config = {"train": {"iterations": 10, "unlabelled_loss": "mixview", "init": "warm"},
+              "stages": {"3": {"iterations": 99}},
+              "baselines": {"train": {"iterations": 50}, "oracle": {"lr": 0.02}}}
+    assert stage_settings_dict(config, 3)["iterations"] == 99
+    assert stage_settings_dict(config, 2)["iterations"] == 10
+    first = stage_settings_dict(config, 1)
+    assert first["unlabelled_loss"] == "none" and first["init"] == "scratch"
+    oracle = baseline_settings_dict(config, "oracle")
+    assert oracle == {"iterations": 50, "unlabelled_loss": "none", "init": "scratch", "lr": 0.02}
+    assert baseline_settings_dict(config, "classmix")["unlabelled_loss"] == "classmix"
+
+
+def _ablation(tmp_path: Path, heights: tuple[int, ...], **entry: object) -> Chain:
+    config = fixture_config(tmp_path, "airsim", heights=heights)
+    config["ablations"] = {"variant": entry}
+    return Chain.from_config(dataset_spec(config, "fixture"), Path("results"), config, "ablations/variant")
+
+
+def test_interval_chain_samples_every_kth_height_and_shares_ground_only(tmp_path: Path) -> None:
+    chain = _ablation(tmp_path, tuple(range(1, 11)), interval=3)
+    assert [h.height for h in chain.heights] == [1, 4, 7, 10]  # the paper's Table 7, 3 m
+    assert chain.checkpoint(1) == R / "ours/N1.pt"
+    assert chain.psi(2)[1] == (R / "frames/uav04.h5", R / "ablations/variant/shards/X2_by_N1.h5")
+    assert len(chain.eval_targets()) == 10, "evaluated on every flight height and the test sequence"
+    assert chain.eval_csv(4) == R / "ablations/variant/eval_N4.csv"
+
+
+def test_without_nearest_neighbour_psi_stops_below_the_current_height(tmp_path: Path) -> None:
+    chain = _ablation(tmp_path, (1, 2, 3, 4), nearest_neighbour=False)
+    assert chain.psi(2) == [(R / "frames/car00.h5", None)]
+    assert chain.psi(4)[-1] == (R / "frames/uav03.h5", R / "ablations/variant/shards/X3_by_N3.h5")
+
+
+def test_ablation_settings_apply_from_stage_two(tmp_path: Path) -> None:
+    chain = _ablation(tmp_path, (1, 2, 3), train={"unlabelled_loss": "none"})
+    config = {"train": {"unlabelled_loss": "mixview"}}
+    assert chain.settings(config, 2)["unlabelled_loss"] == "none"
+    assert chain.settings(config, 1)["unlabelled_loss"] == "none"  # N_1 is supervised anyway
+    with pytest.raises(ConfigError, match="no ablation 'nope'"):
+        Chain.from_config(chain.spec, Path("results"), {"ablations": {}}, "ablations/nope")
