@@ -109,6 +109,8 @@ def test_resumed_stage_equals_uninterrupted_bitwise(tmp_path: Path, monkeypatch:
         assert torch.equal(ref_state[key], new_state[key]), key
     assert not crashed.state.exists(), "the resumable state is removed once the checkpoint is complete"
     assert ref_meta["seed"] == 1 and ref_meta["stage"] == "ref"
+    ref_meta.pop("stage"), new_meta.pop("stage")
+    assert ref_meta == new_meta
     curve = crashed.curve.read_text().splitlines()
     assert curve[0].startswith("iteration,loss") and len(curve) == 2  # one row per 10 iterations, plus the last
 

@@ -154,3 +154,13 @@ def test_height_beyond_the_dataset_is_a_clear_error(finished_run: Path, tmp_path
     result = snakemake(tmp_path, "-n", "results/synth/eval_N7.csv", check=False)
     assert result.returncode != 0
     assert "so there is no stage N7" in result.stdout + result.stderr
+
+
+def test_slurm_profile_passes_a_dry_run(tmp_path: Path) -> None:
+    write_config(tmp_path)
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    command = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-n", "--profile",
+               str(REPO / "profiles" / "slurm"), TARGET, "--configfile", str(tmp_path / "test.yaml")]
+    result = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    assert "train_4" in result.stdout

@@ -1,7 +1,8 @@
 """Model checkpoints that hold only tensors and JSON metadata: nothing in them is ever unpickled as code.
 
-A g2a checkpoint is written atomically as a safetensors file (default) whose metadata holds
-`g2a_format` and `provenance` (a JSON object), or, with fmt="torch", as a torch file holding only
+A g2a checkpoint is written atomically as a safetensors file (default) whose metadata holds one key,
+`g2a`: a JSON object {"format", "provenance"} (one key, because safetensors writes its metadata in hash
+order: several keys would make identical checkpoints differ in bytes), or, with fmt="torch", as a torch file holding only
 {"g2a_format": str, "state_dict": {name: tensor}, "provenance_json": str}, which
 `torch.load(weights_only=True)` reads without executing anything. `load_checkpoint` sniffs the format
 from the file's first bytes and refuses anything else: a pickle with Python objects in it, a foreign tensor
@@ -29,6 +30,18 @@ from g2a.io import atomic_path, sha256_file
 from g2a.provenance import provenance_attrs
 
 FORMAT = "g2a-checkpoint/1"
+SAFETENSORS_KEY = "g2a"
+
+
+def _g2a_header(metadata: Mapping[str, str]) -> dict[str, Any] | None:
+    """The g2a header of a safetensors file's metadata, or None if it is not a g2a checkpoint."""
+    try:
+        header = json.loads(metadata.get(SAFETENSORS_KEY, ""))
+    except json.JSONDecodeError:
+        return None
+    if not isinstance(header, dict) or header.get("format") != FORMAT or "provenance" not in header:
+        return None
+    return header
 KIND = "checkpoint"
 REQUIRED_PROVENANCE: tuple[str, ...] = (
     "g2a_kind", "g2a_version", "config_json", "config_sha256", "inputs_json",
@@ -91,8 +104,8 @@ def save_checkpoint(path: str | Path, model_state: Mapping[str, torch.Tensor], p
     tensors = {name: value.detach().to("cpu", copy=True).contiguous() for name, value in state.items()}
     with atomic_path(path) as tmp:
         if fmt == "safetensors":
-            safetensors.torch.save_file(tensors, tmp,
-                                        metadata={"g2a_format": FORMAT, "provenance": provenance_json})
+            header = json.dumps({"format": FORMAT, "provenance": provenance}, sort_keys=True)
+            safetensors.torch.save_file(tensors, tmp, metadata={SAFETENSORS_KEY: header})
         elif fmt == "torch":
             torch.save({"g2a_format": FORMAT, "state_dict": tensors, "provenance_json": provenance_json}, tmp)
         else:
@@ -147,10 +160,11 @@ def load_checkpoint(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str
     kind = _sniff(path)
     if kind == "safetensors":
         tensors, metadata = _read_safetensors(path)
-        if metadata.get("g2a_format") != FORMAT or "provenance" not in metadata:
+        header = _g2a_header(metadata)
+        if header is None:
             raise G2AError("not a g2a checkpoint: a safetensors file without g2a's metadata", path=path,
                            fix="pass it as a model weights_file instead")
-        provenance_json = metadata["provenance"]
+        provenance_json = json.dumps(header["provenance"])
     elif kind == "torch":
         content = _read_torch(path)
         if not isinstance(content, dict) or content.get("g2a_format") != FORMAT:
