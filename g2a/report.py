@@ -20,7 +20,7 @@ def read_eval_csv(path: Path) -> list[dict[str, str]]:
 
 def miou_by_sequence(rows: list[dict[str, str]]) -> dict[str, tuple[float, float]]:
     """sequence -> (height, mIoU)."""
-    return {r["sequence"]: (float(r["height"]), float(r["miou"])) for r in rows}
+    return {r["sequence"]: (float(r["height"] or "nan"), float(r["miou"])) for r in rows}
 
 
 def summary_table(evals: dict[str, Path]) -> list[dict[str, object]]:

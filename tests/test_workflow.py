@@ -164,3 +164,9 @@ def test_slurm_profile_passes_a_dry_run(tmp_path: Path) -> None:
     result = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     assert "train_4" in result.stdout
+
+
+def test_lint_is_clean(tmp_path: Path) -> None:
+    write_config(tmp_path)
+    result = snakemake(tmp_path, "--lint", check=False)
+    assert result.returncode == 0 and "Congratulations" in result.stdout + result.stderr, result.stdout[-3000:]
