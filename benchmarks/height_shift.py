@@ -76,7 +76,8 @@ def main() -> None:
     ratios = {c: overall[CLASS_NAMES.index(c)] / t for c, t in TARGET_SHARES.items()}
     print("share / paper      | " + " ".join(f"{c}={r:.2f}" for c, r in ratios.items()))
     steps = np.array([from_ground[i] / from_ground[i - 1] - 1 for i in range(2, len(HEIGHTS))])
-    print(f"agree1m 2->10 m: {from_ground[1]:.3f} -> {from_ground[-1]:.3f} ({from_ground[-1] / from_ground[1] - 1:+.1%});"
+    change = from_ground[-1] / from_ground[1] - 1
+    print(f"agree1m 2->10 m: {from_ground[1]:.3f} -> {from_ground[-1]:.3f} ({change:+.1%});"
           f" steps min {steps.min():+.1%} max {steps.max():+.1%}; abs-diff steps "
           + " ".join(f"{from_ground[i - 1] - from_ground[i]:.3f}" for i in range(2, len(HEIGHTS))))
     neighbour = np.array(prev[2:])

@@ -2,8 +2,8 @@
 
 A g2a checkpoint is written atomically as a safetensors file (default) whose metadata holds one key,
 `g2a`: a JSON object {"format", "provenance"} (one key, because safetensors writes its metadata in hash
-order: several keys would make identical checkpoints differ in bytes), or, with fmt="torch", as a torch file holding only
-{"g2a_format": str, "state_dict": {name: tensor}, "provenance_json": str}, which
+order: several keys would make identical checkpoints differ in bytes), or, with fmt="torch", as a torch
+file holding only {"g2a_format": str, "state_dict": {name: tensor}, "provenance_json": str}, which
 `torch.load(weights_only=True)` reads without executing anything. `load_checkpoint` sniffs the format
 from the file's first bytes and refuses anything else: a pickle with Python objects in it, a foreign tensor
 file, a truncated or random file.
