@@ -98,7 +98,8 @@ def test_swapped_hyperparameters_are_noticed(finished_run: Path, tmp_path: Path)
     workdir = copy_run(finished_run, tmp_path)
     config = yaml.safe_load((workdir / "test.yaml").read_text())
     train = config["train"]
-    train["batch_labelled"], train["batch_unlabelled"] = 3, 2  # was 2, 2
+    assert (train["iterations"], train["checkpoint_every"]) == (4, 2)
+    train["iterations"], train["checkpoint_every"] = 2, 4  # the same two values, swapped between keys
     (workdir / "test.yaml").write_text(yaml.safe_dump(config))
     assert set(planned_jobs(workdir, TARGET)) >= {"train_1", "train_2", "train_3", "train_4"}
 
