@@ -101,6 +101,8 @@ train:                    # every stage N_i (Algorithm 1); override one stage un
   init: warm              # warm: N_i starts from N_{i-1} (CPU default); scratch: the paper (config/paper.yaml)
   seed: 0
   checkpoint_every: 50    # iterations between resumable-state saves
+  amp: null               # bf16 or fp16: mixed precision on CUDA (ignored on the CPU); null: fp32
+  processes: 1            # >1: the stage runs under torchrun with DDP, one GPU each (README, "Cluster and GPU")
 
 stages:                   # per-stage overrides of `train`, keyed by i
   "1": {iterations: 800}  # N_1 (Ground-only) trains from scratch on the labelled ground frames
@@ -108,9 +110,11 @@ stages:                   # per-stage overrides of `train`, keyed by i
 pseudolabel:
   batch_size: 32
   confidence: null        # e.g. 0.9: pixels below become ignore (beyond the paper; off by default)
+  amp: null               # bf16 or fp16: autocast on CUDA (ignored on the CPU)
 
 eval:
   batch_size: 32
+  amp: null               # bf16 or fp16: autocast on CUDA (ignored on the CPU)
 
 baselines:                # the comparison models, trained from scratch once each
   train: {iterations: 1500}

@@ -16,6 +16,7 @@ train:
   batch_unlabelled: 8
   init: scratch
   checkpoint_every: 1000
+  amp: null               # fp32 as the paper; bf16 (Ampere or newer) trains about 2x faster, not the paper's numbers
 stages:
   "1": {iterations: 75000}
 baselines:

@@ -6,6 +6,13 @@ import argparse
 import json
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import torch
+
+    from g2a.distributed import World
+    from g2a.train.settings import ModelSettings, StageSettings
 
 AddConfig = Callable[[argparse.ArgumentParser], None]
 
@@ -93,15 +100,17 @@ def run_inspect(args: argparse.Namespace) -> int:
 
 # --- shared by the training-side stages ---------------------------------------------------------------
 def _add_runtime(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--threads", type=int, default=2, help="torch CPU threads (= the job's cores)")
+    parser.add_argument("--threads", type=int, default=2,
+                        help="torch CPU threads (= the job's cores; under torchrun shared by the processes)")
     parser.add_argument("--device", help="auto, cpu or cuda (default: the config's device)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def _runtime(args: argparse.Namespace, config: dict):
+def _runtime(args: argparse.Namespace, config: dict, processes: int = 1):
+    """Set the thread count (the job's threads shared by its `processes`) and resolve the device."""
     from g2a.device import resolve_device, set_threads
 
-    set_threads(args.threads)
+    set_threads(max(1, args.threads // processes))
     return resolve_device(args.device or config.get("device", "auto"))
 
 
@@ -125,18 +134,29 @@ def register_train(sub: argparse._SubParsersAction, add_config: AddConfig) -> No
 
 
 def run_train(args: argparse.Namespace) -> int:
+    from g2a import distributed
     from g2a.config import load_config
-    from g2a.models import load_checkpoint
-    from g2a.train.inputs import LabelledSource, assemble
     from g2a.train.settings import model_settings, stage_settings
-    from g2a.train.stage import StageJob, train_stage
 
     config = load_config(args.config)
     base = dict(config.get("train", {}))
     if args.index is not None:
         base.update(config.get("stages", {}).get(str(args.index), {}))
     settings = stage_settings(base, **json.loads(args.settings))
-    device = _runtime(args, config)
+    world = distributed.World.from_env()  # under torchrun: this process's rank
+    device = distributed.setup(world, _runtime(args, config, world.size))
+    _train(args, config, settings, model_settings(config.get("model")), device, world)
+    # not in a `finally`: after an error the other ranks may wait in a collective; torchrun stops them
+    distributed.shutdown(world)
+    return 0
+
+
+def _train(args: argparse.Namespace, config: dict, settings: StageSettings, model: ModelSettings,
+           device: torch.device, world: World) -> None:
+    from g2a.models import load_checkpoint
+    from g2a.train.inputs import LabelledSource, assemble
+    from g2a.train.stage import StageJob, train_stage
+
     assembled = assemble([LabelledSource.parse(s) for s in args.labelled], [Path(s) for s in args.unlabelled])
     init_state = None
     if args.init:
@@ -155,9 +175,9 @@ def run_train(args: argparse.Namespace) -> int:
         init_state=init_state,
         progress=not args.no_progress,
     )
-    train_stage(assembled.data, settings, model_settings(config.get("model")), job, device)
-    print(f"wrote {job.checkpoint} and {job.curve}")
-    return 0
+    train_stage(assembled.data, settings, model, job, device, world)
+    if world.is_main:
+        print(f"wrote {job.checkpoint} and {job.curve}")
 
 
 # --- pseudolabel ---------------------------------------------------------------------------------------
@@ -186,7 +206,7 @@ def run_pseudolabel(args: argparse.Namespace) -> int:
     for frames, height, out in zip(args.frames, args.height, args.out, strict=True):
         written = pseudolabel(Path(args.checkpoint), Path(frames), Path(out), height=height, device=device,
                               batch_size=options.get("batch_size", 32), confidence=options.get("confidence"),
-                              progress=not args.no_progress)
+                              amp=options.get("amp"), progress=not args.no_progress)
         print(f"wrote {written}")
     return 0
 
@@ -215,8 +235,9 @@ def run_eval(args: argparse.Namespace) -> int:
         sequence, height, store = text.split(":", 2)
         targets.append(EvalTarget(sequence, float(height), Path(store)))
     checkpoint = Path(args.checkpoint)
-    rows = evaluate(checkpoint, targets, device=device, batch_size=config.get("eval", {}).get("batch_size", 32),
-                    progress=not args.no_progress)
+    options = config.get("eval", {})
+    rows = evaluate(checkpoint, targets, device=device, batch_size=options.get("batch_size", 32),
+                    amp=options.get("amp"), progress=not args.no_progress)
     write_eval_csv(Path(args.out), rows, checkpoint, args.model_name or checkpoint.stem)
     for row in rows:
         print(f"{row['sequence']:>10}  {row['height']:>5}  mIoU {row['miou']:.4f}")

@@ -1,9 +1,11 @@
-"""Device selection, CPU thread count and seeding."""
+"""Device selection, mixed precision, CPU thread count and seeding."""
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import random
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -71,3 +73,54 @@ def seed_everything(seed: int) -> torch.Generator:
     generator = torch.Generator(device="cpu")
     generator.manual_seed(seed)
     return generator
+
+
+AMP_MODES = ("bf16", "fp16")
+AMP_DTYPES = {"bf16": torch.bfloat16, "fp16": torch.float16}
+# device types where autocast is used; elsewhere the option is ignored (bf16 on a CPU without native bf16
+# is 6-10x slower than fp32, so the same config must not slow CPU runs down)
+AMP_DEVICE_TYPES: tuple[str, ...] = ("cuda",)
+
+
+@dataclass(frozen=True)
+class Precision:
+    """The effective arithmetic of a run: fp32 (mode None) or autocast to bf16 / fp16 on `device_type`."""
+
+    mode: str | None = None
+    device_type: str = "cpu"
+
+    @property
+    def label(self) -> str:
+        return self.mode or "fp32"
+
+    def autocast(self) -> contextlib.AbstractContextManager:
+        """A context that runs the forward pass in this precision (a no-op context for fp32)."""
+        if self.mode is None:
+            return contextlib.nullcontext()
+        return torch.autocast(self.device_type, dtype=AMP_DTYPES[self.mode])
+
+    def grad_scaler(self) -> torch.amp.GradScaler | None:
+        """fp16 needs loss scaling (its range is too small for small gradients); bf16 and fp32 do not."""
+        if self.mode != "fp16":
+            return None
+        return torch.amp.GradScaler(self.device_type)
+
+
+def resolve_precision(amp: str | None, device: torch.device, key: str = "train.amp") -> Precision:
+    """The precision that config value `amp` (None, "bf16", "fp16") gives on `device`.
+
+    Off the devices of AMP_DEVICE_TYPES (the CPU) the option is ignored with one warning, so that one config
+    runs everywhere; on CUDA, bf16 on a GPU without native bf16 (before Ampere) is a ConfigError.
+    """
+    if amp is None:
+        return Precision(None, device.type)
+    if amp not in AMP_MODES:
+        raise ConfigError(f"{key} is {amp!r}", fix=f"use null (fp32) or one of {', '.join(AMP_MODES)}")
+    if device.type not in AMP_DEVICE_TYPES:
+        log.warning("%s: %s ignored on %s (mixed precision is used on CUDA only); computing in fp32",
+                    key, amp, device.type)
+        return Precision(None, device.type)
+    if amp == "bf16" and device.type == "cuda" and not torch.cuda.is_bf16_supported(including_emulation=False):
+        raise ConfigError(f"{key}: bf16 requested but {torch.cuda.get_device_name(device)} has no native bf16",
+                          fix="use fp16 (with loss scaling) or null")
+    return Precision(amp, device.type)

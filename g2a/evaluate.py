@@ -13,6 +13,7 @@ import torch
 from tqdm import tqdm
 
 from g2a.data.store import read_frame_store
+from g2a.device import resolve_precision
 from g2a.inference import model_from_checkpoint, predict_batches
 from g2a.io import atomic_path, sha256_file
 from g2a.metrics import ConfusionMatrix, iou_per_class, mean_iou, pixel_accuracy
@@ -30,8 +31,9 @@ class EvalTarget:
 
 
 def evaluate(checkpoint: Path, targets: list[EvalTarget], *, device: torch.device, batch_size: int = 32,
-             progress: bool = True) -> list[dict[str, Any]]:
-    """A row per target: height, frames, mIoU, pixel accuracy and IoU per class."""
+             amp: str | None = None, progress: bool = True) -> list[dict[str, Any]]:
+    """A row per target: height, frames, mIoU, pixel accuracy and IoU per class (`amp`: autocast on CUDA)."""
+    precision = resolve_precision(amp, device, key="eval.amp")
     model, provenance = model_from_checkpoint(checkpoint, device)
     classes = list(provenance["classes"])
     rows = []
@@ -43,7 +45,7 @@ def evaluate(checkpoint: Path, targets: list[EvalTarget], *, device: torch.devic
                          dataset=str(frames.attrs["dataset"]), path=checkpoint)
         matrix = ConfusionMatrix(len(classes), int(frames.attrs["ignore_index"]))
         start = 0
-        for predicted, _ in predict_batches(model, frames.images, batch_size, device):
+        for predicted, _ in predict_batches(model, frames.images, batch_size, device, precision=precision):
             matrix.update(predicted, frames.labels[start:start + len(predicted)])
             start += len(predicted)
         rows.append(_row(target, len(frames.images), matrix.matrix, classes))

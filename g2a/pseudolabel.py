@@ -10,6 +10,7 @@ from tqdm import tqdm
 
 from g2a.data.shard import write_label_shard
 from g2a.data.store import read_frame_store
+from g2a.device import resolve_precision
 from g2a.inference import model_from_checkpoint, predict_batches
 from g2a.io import sha256_file
 from g2a.models import check_compatible
@@ -17,12 +18,15 @@ from g2a.provenance import provenance_attrs
 
 
 def pseudolabel(checkpoint: Path, store: Path, out: Path, *, height: float, device: torch.device,
-                batch_size: int = 32, confidence: float | None = None, progress: bool = True) -> Path:
+                batch_size: int = 32, confidence: float | None = None, amp: str | None = None,
+                progress: bool = True) -> Path:
     """Label every frame of `store` with the model of `checkpoint`; write the shard `out` atomically.
 
     With `confidence`, pixels whose top softmax probability is below it become the ignore index
-    (an option beyond the paper, which uses hard labels everywhere).
+    (an option beyond the paper, which uses hard labels everywhere). `amp` (bf16 / fp16) runs the network
+    under autocast on CUDA (ignored on the CPU).
     """
+    precision = resolve_precision(amp, device, key="pseudolabel.amp")
     frames = read_frame_store(store)
     model, producer = model_from_checkpoint(checkpoint, device)
     num_classes, ignore_index = int(frames.attrs["num_classes"]), int(frames.attrs["ignore_index"])
@@ -31,7 +35,7 @@ def pseudolabel(checkpoint: Path, store: Path, out: Path, *, height: float, devi
     bar = tqdm(total=len(labels), desc=f"pseudo-label {out.stem}", unit="frame", disable=not progress)
     start = 0
     for predicted, top in predict_batches(model, frames.images, batch_size, device,
-                                          with_confidence=confidence is not None):
+                                          with_confidence=confidence is not None, precision=precision):
         if top is not None and confidence is not None:
             predicted[top < confidence] = ignore_index
         labels[start:start + len(predicted)] = predicted

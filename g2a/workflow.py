@@ -29,9 +29,10 @@ PACKAGE_DIR = Path(__file__).resolve().parent
 RULE_SOURCES = {
     "synth": ["synth", "io.py"],
     "prepare": ["data", "io.py"],
-    "pseudolabel": ["pseudolabel.py", "inference.py", "models", "augment.py", "data/shard.py"],
-    "train": ["train", "models", "mixview.py", "losses.py", "augment.py", "data/shard.py"],
-    "eval": ["evaluate.py", "metrics.py", "inference.py", "models", "augment.py"],
+    "pseudolabel": ["pseudolabel.py", "inference.py", "models", "augment.py", "data/shard.py", "device.py"],
+    "train": ["train", "models", "mixview.py", "losses.py", "augment.py", "data/shard.py", "device.py",
+              "distributed.py"],
+    "eval": ["evaluate.py", "metrics.py", "inference.py", "models", "augment.py", "device.py"],
 }
 
 
@@ -233,6 +234,17 @@ class Baselines:
                 )
             return ground + [(chain.train_frames(k), None) for k in flight], []
         raise ConfigError(f"unknown baseline {method!r}", fix=f"use one of {', '.join(BASELINES)}")
+
+
+def train_launcher(settings: dict[str, Any]) -> str:
+    """The command a training job starts: `g2a`, or torchrun with `train.processes` processes (one per GPU).
+
+    `--standalone` rendezvous on a free local port, so several multi-GPU jobs can share a node.
+    """
+    processes = int(settings.get("processes", 1))
+    if processes == 1:
+        return "g2a"
+    return f"torchrun --standalone --nproc_per_node={processes} -m g2a.cli"
 
 
 def baseline_settings_dict(config: dict[str, Any], method: str) -> dict[str, Any]:

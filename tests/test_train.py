@@ -89,8 +89,8 @@ def test_resumed_stage_equals_uninterrupted_bitwise(tmp_path: Path, monkeypatch:
     real_save = stage_module.save_state
     calls = {"n": 0}
 
-    def save_then_die(path, key, run):  # the process dies right after its second state save
-        real_save(path, key, run)
+    def save_then_die(path, key, run, *rest):  # the process dies right after its second state save
+        real_save(path, key, run, *rest)
         calls["n"] += 1
         if calls["n"] == 2:
             raise KeyboardInterrupt("simulated kill")

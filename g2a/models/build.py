@@ -15,6 +15,7 @@ import timm
 import torch
 import torch.nn.functional as F
 from torch import nn
+from torch.nn.parallel import DistributedDataParallel
 
 from g2a.errors import ConfigError
 from g2a.models.checkpoint import read_weights_file
@@ -194,6 +195,8 @@ def load_weights(model: nn.Module, path: str | Path) -> WeightsReport:
 
 def required_multiple(model: nn.Module) -> int:
     """The multiple that smp requires of the input's height and width (the encoder's output stride)."""
+    if isinstance(model, DistributedDataParallel):  # the wrapper hides the network's attributes
+        model = model.module
     encoder = getattr(model, "encoder", None)
     stride = getattr(encoder, "output_stride", None)
     return int(stride) if isinstance(stride, int) and stride > 0 else 32

@@ -6,6 +6,7 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
+from g2a.device import AMP_MODES
 from g2a.errors import ConfigError
 
 UNLABELLED_LOSSES = ("mixview", "mixview_public", "classmix", "none")
@@ -41,6 +42,11 @@ class StageSettings:
     confidence: float = 0.968  # ClassMix: pixels whose teacher confidence counts toward the weight
     seed: int = 0
     checkpoint_every: int = 50  # iterations between resumable-state saves
+    # mixed precision on CUDA (None: fp32); ignored on the CPU. Part of the hash: on a GPU it changes the weights
+    amp: str | None = None
+    # processes training the stage together (DistributedDataParallel under torchrun, one GPU each); the
+    # batches above stay global: each process trains on batch / processes of them
+    processes: int = 1
 
     def __post_init__(self) -> None:
         if self.unlabelled_loss not in UNLABELLED_LOSSES:
@@ -48,13 +54,26 @@ class StageSettings:
                               fix=f"use one of {', '.join(UNLABELLED_LOSSES)}")
         if self.init not in INITS:
             raise ConfigError(f"train.init is {self.init!r}", fix=f"use one of {', '.join(INITS)}")
-        for key in ("iterations", "batch_labelled", "checkpoint_every"):
+        if self.amp is not None and self.amp not in AMP_MODES:
+            raise ConfigError(f"train.amp is {self.amp!r}", fix="use null (fp32), bf16 or fp16")
+        for key in ("iterations", "batch_labelled", "checkpoint_every", "processes"):
             if getattr(self, key) < 1:
                 raise ConfigError(f"train.{key} must be at least 1 (got {getattr(self, key)})")
         if self.lr <= 0:
             raise ConfigError(f"train.lr must be positive (got {self.lr})")
         if self.unlabelled_loss != "none" and self.batch_unlabelled < 1:
             raise ConfigError("train.batch_unlabelled must be at least 1 when an unlabelled loss is used")
+        self._check_shares()
+
+    def _check_shares(self) -> None:
+        """Each of the `processes` ranks trains on an equal, disjoint share of every batch."""
+        batches = {"batch_labelled": self.batch_labelled}
+        if self.uses_unlabelled:
+            batches["batch_unlabelled"] = self.batch_unlabelled
+        for key, batch in batches.items():
+            if batch % self.processes:
+                raise ConfigError(f"train.{key} ({batch}) is not a multiple of train.processes ({self.processes})",
+                                  fix="make every batch a multiple of the process count (the batch is global)")
 
     @property
     def uses_unlabelled(self) -> bool:

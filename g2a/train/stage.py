@@ -4,6 +4,11 @@ The same trainer serves the baselines: Ground-only and the Oracle (`unlabelled_l
 Pseudo-Labeling (Ψ holds N_1's labels of every height) and ClassMix (`unlabelled_loss="classmix"`).
 A stage saves its resumable state every `checkpoint_every` iterations to a path outside its declared
 outputs; a restarted stage continues from it and ends with the same weights as an uninterrupted run.
+
+Mixed precision (`amp`: bf16 / fp16 autocast, fp16 with a GradScaler) is used on CUDA only. Under torchrun
+(`processes` > 1) the ranks train one DistributedDataParallel model: every rank draws the same global batch
+indices (a shared, seeded sampler generator) and trains on its own contiguous share of them, with its own
+seeded generator for augmentation and mixing; rank 0 writes every file and all ranks resume from it.
 """
 
 from __future__ import annotations
@@ -17,10 +22,23 @@ from pathlib import Path
 from typing import Any
 
 import torch
+from timm.layers import convert_sync_batchnorm
 from torch import nn
+from torch.nn.parallel import DistributedDataParallel
 from tqdm import tqdm
 
 from g2a.augment import color_jitter, gaussian_blur, normalize, random_hflip, to_float
+from g2a.device import Precision, resolve_precision
+from g2a.distributed import (
+    World,
+    all_gather,
+    barrier,
+    broadcast_buffers,
+    check_replicas_agree,
+    rank_seed,
+    sum_over_ranks,
+)
+from g2a.errors import ConfigError
 from g2a.io import atomic_path, sha256_text
 from g2a.losses import cross_entropy
 from g2a.mixview import apply_mask, class_mix_mask, mixview
@@ -28,7 +46,7 @@ from g2a.models import build_model, checkpoint_provenance, forward_padded, save_
 from g2a.train.pools import EpochSampler, LabelledPool, UnlabelledPool
 from g2a.train.schedule import ema_decay, mixview_weight, poly_lr
 from g2a.train.settings import ModelSettings, StageSettings
-from g2a.train.state import load_state, save_state
+from g2a.train.state import load_state, rng_state, save_state
 
 LOG_EVERY = 10
 CURVE_FIELDS = ("iteration", "loss", "loss_supervised", "loss_unlabelled", "lambda", "lr", "images_per_s")
@@ -60,14 +78,25 @@ class StageJob:
 class _Run:
     """Mutable training state: everything saved for a resume."""
 
-    model: nn.Module
+    model: nn.Module  # the network itself (what is saved), also under DDP
     optimizer: torch.optim.Optimizer
-    generator: torch.Generator
+    generator: torch.Generator  # augmentation and mixing; seeded per rank under DDP
+    sampler_generator: torch.Generator  # batch order: the same on every rank (`generator` for one process)
     labelled_sampler: EpochSampler
     unlabelled_sampler: EpochSampler | None
     teacher: nn.Module | None
+    device: torch.device = torch.device("cpu")
+    precision: Precision = field(default_factory=Precision)
+    scaler: torch.amp.GradScaler | None = None  # fp16 loss scaling (its state is part of the resumable state)
+    world: World = field(default_factory=World)
+    ddp: nn.Module | None = None  # the DistributedDataParallel wrapper of `model` when world.size > 1
     iteration: int = 0
     curve: list[dict[str, float]] = field(default_factory=list)
+
+    @property
+    def network(self) -> nn.Module:
+        """What the training forward pass calls: the DDP wrapper (gradient averaging) or the model."""
+        return self.model if self.ddp is None else self.ddp
 
 
 def run_key(settings: StageSettings, model: ModelSettings, provenance: dict[str, Any]) -> str:
@@ -76,22 +105,39 @@ def run_key(settings: StageSettings, model: ModelSettings, provenance: dict[str,
 
 
 def train_stage(data: StageData, settings: StageSettings, model_settings: ModelSettings, job: StageJob,
-                device: torch.device) -> Path:
-    """Train one stage and write its checkpoint and training curve; resume from `job.state` if present."""
+                device: torch.device, world: World | None = None) -> Path:
+    """Train one stage and write its checkpoint and training curve; resume from `job.state` if present.
+
+    `world` is this process's rank among `settings.processes` processes (torchrun; the process group must be
+    set up, see g2a.distributed.setup); None is a single process.
+    """
+    world = world or World()
+    if settings.processes != world.size:
+        raise ConfigError(f"train.processes is {settings.processes} but {world.size} process(es) run this stage",
+                          fix=f"launch with torchrun --nproc_per_node={settings.processes} (the workflow does), "
+                              "or set train.processes to the number of processes")
     key = run_key(settings, model_settings, job.provenance)
-    run = _new_run(data, settings, model_settings, job, device)
+    run = _new_run(data, settings, model_settings, job, device, world)
     resumed = load_state(job.state, key, run)
-    if resumed:
+    if resumed and world.is_main:
         print(f"resuming {job.checkpoint.name} from iteration {run.iteration} ({job.state})")
+    _wrap_ddp(run)
     _loop(run, data, settings, job, key, device)
-    _write_outputs(run, settings, model_settings, job)
-    job.state.unlink(missing_ok=True)
+    if world.distributed:
+        digest = check_replicas_agree(run.model, world)
+        if world.is_main:
+            print(f"{world.size} ranks agree on the final weights (sha256 {digest[:16]})")
+    if world.is_main:
+        _write_outputs(run, settings, model_settings, job)
+        job.state.unlink(missing_ok=True)
+    barrier(world)  # every rank returns once the checkpoint is complete
     return job.checkpoint
 
 
 def _new_run(data: StageData, settings: StageSettings, model_settings: ModelSettings, job: StageJob,
-             device: torch.device) -> _Run:
-    torch.manual_seed(settings.seed)
+             device: torch.device, world: World) -> _Run:
+    precision = resolve_precision(settings.amp, device)
+    torch.manual_seed(settings.seed)  # the same initial weights on every rank
     model = build_model(data.num_classes, encoder=model_settings.encoder,
                         encoder_weights=model_settings.encoder_weights,
                         output_stride=model_settings.output_stride, weights_file=model_settings.weights_file)
@@ -100,21 +146,46 @@ def _new_run(data: StageData, settings: StageSettings, model_settings: ModelSett
             raise ValueError("init: warm needs the previous stage's checkpoint")
         model.load_state_dict(job.init_state)
     model = model.to(device).train()
-    optimizer = torch.optim.SGD(model.parameters(), lr=settings.lr, momentum=settings.momentum,
-                                weight_decay=settings.weight_decay)
-    generator = torch.Generator().manual_seed(settings.seed)
-    labelled_sampler = EpochSampler(len(data.labelled), generator)
-    unlabelled_sampler = None
-    if settings.uses_unlabelled:
-        if data.unlabelled is None or len(data.unlabelled) == 0:
-            raise ValueError(f"unlabelled_loss={settings.unlabelled_loss} needs unlabelled frames")
-        unlabelled_sampler = EpochSampler(len(data.unlabelled), generator)
     teacher = None
     if settings.unlabelled_loss == "classmix":
         teacher = copy.deepcopy(model).eval()
         for parameter in teacher.parameters():
             parameter.requires_grad_(False)
-    return _Run(model, optimizer, generator, labelled_sampler, unlabelled_sampler, teacher)
+    if world.distributed:
+        torch.manual_seed(rank_seed(settings.seed, world.rank))  # dropout masks differ between ranks
+        if device.type == "cuda":  # BatchNorm statistics over the global batch (timm's norm+act layers too)
+            model = convert_sync_batchnorm(model)
+    optimizer = torch.optim.SGD(model.parameters(), lr=settings.lr, momentum=settings.momentum,
+                                weight_decay=settings.weight_decay)
+    generator, sampler_generator = _generators(settings.seed, world)
+    labelled_sampler = EpochSampler(len(data.labelled), sampler_generator)
+    unlabelled_sampler = None
+    if settings.uses_unlabelled:
+        if data.unlabelled is None or len(data.unlabelled) == 0:
+            raise ValueError(f"unlabelled_loss={settings.unlabelled_loss} needs unlabelled frames")
+        unlabelled_sampler = EpochSampler(len(data.unlabelled), sampler_generator)
+    return _Run(model, optimizer, generator, sampler_generator, labelled_sampler, unlabelled_sampler, teacher,
+                device=device, precision=precision, scaler=precision.grad_scaler(), world=world)
+
+
+def _generators(seed: int, world: World) -> tuple[torch.Generator, torch.Generator]:
+    """(augmentation generator, sampler generator): one generator for a single process (as before DDP)."""
+    if not world.distributed:
+        generator = torch.Generator().manual_seed(seed)
+        return generator, generator
+    return torch.Generator().manual_seed(rank_seed(seed, world.rank)), torch.Generator().manual_seed(seed)
+
+
+def _wrap_ddp(run: _Run) -> None:
+    """Wrap the model in DistributedDataParallel (after a resume, so every rank starts from the same state).
+
+    Buffers are not broadcast at each forward: `broadcast_buffers` copies rank 0's BatchNorm statistics to
+    every rank after each step instead, so that all replicas (and ClassMix teachers) stay bitwise equal.
+    """
+    if not run.world.distributed:
+        return
+    device_ids = [run.device.index] if run.device.type == "cuda" else None
+    run.ddp = DistributedDataParallel(run.model, device_ids=device_ids, broadcast_buffers=False)
 
 
 def _loop(run: _Run, data: StageData, settings: StageSettings, job: StageJob, key: str,
@@ -123,7 +194,7 @@ def _loop(run: _Run, data: StageData, settings: StageSettings, job: StageJob, ke
     window: list[tuple[float, float, float]] = []
     images_in_window, started = 0, time.perf_counter()
     bar = tqdm(total=total, initial=run.iteration, desc=job.checkpoint.stem, unit="it",
-               disable=not job.progress, dynamic_ncols=True, mininterval=1.0)
+               disable=not job.progress or not run.world.is_main, dynamic_ncols=True, mininterval=1.0)
     while run.iteration < total:
         t = run.iteration
         lr = poly_lr(settings.lr, t, total, settings.poly_power)
@@ -136,14 +207,33 @@ def _loop(run: _Run, data: StageData, settings: StageSettings, job: StageJob, ke
         run.iteration += 1
         if run.iteration % LOG_EVERY == 0 or run.iteration == total:
             elapsed = max(time.perf_counter() - started, 1e-9)
+            window, images_in_window = _over_ranks(window, images_in_window, run.world)
             row = _curve_row(run.iteration, window, weight, lr, images_in_window / elapsed)
             run.curve.append(row)
             bar.set_postfix(loss=f"{row['loss']:.3f}", img_s=f"{row['images_per_s']:.1f}")
             window, images_in_window, started = [], 0, time.perf_counter()
         bar.update(1)
         if run.iteration % settings.checkpoint_every == 0 and run.iteration < total:
-            save_state(job.state, key, run)
+            _save_resumable(run, job, key)
     bar.close()
+
+
+def _save_resumable(run: _Run, job: StageJob, key: str) -> None:
+    """Every rank hands its RNG states to rank 0, which writes the resumable state (atomically)."""
+    ranks = all_gather(rng_state(run), run.world)
+    if run.world.is_main:
+        save_state(job.state, key, run, ranks)
+
+
+def _over_ranks(window: list[tuple[float, float, float]], images: int,
+                world: World) -> tuple[list[tuple[float, float, float]], int]:
+    """The losses averaged and the image count summed over the ranks (unchanged for one process)."""
+    if not world.distributed:
+        return window, images
+    values = torch.tensor([*(v for row in window for v in row), float(images)], dtype=torch.float64)
+    total = sum_over_ranks(values, world)
+    losses = (total[:-1] / world.size).view(-1, 3).tolist()
+    return [(a, b, c) for a, b, c in losses], int(total[-1].item())
 
 
 def _curve_row(iteration: int, window: list[tuple[float, float, float]], weight: float, lr: float,
@@ -160,18 +250,33 @@ def _curve_row(iteration: int, window: list[tuple[float, float, float]], weight:
     }
 
 
+def _share(index: torch.Tensor, world: World) -> torch.Tensor:
+    """This rank's contiguous share of a global batch of indices (all of it for one process)."""
+    if not world.distributed:
+        return index
+    per_rank = index.numel() // world.size
+    return index[world.rank * per_rank:(world.rank + 1) * per_rank]
+
+
+def _to_device(frames: torch.Tensor, device: torch.device) -> torch.Tensor:
+    """Move uint8 frames (4x less to copy than float32) to `device`; pinned for an asynchronous copy on CUDA."""
+    if device.type != "cuda":
+        return frames.to(device)
+    return frames.pin_memory().to(device, non_blocking=True)
+
+
 def _labelled_batch(run: _Run, data: StageData, settings: StageSettings,
                     device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
-    index = run.labelled_sampler.next(settings.batch_labelled)
-    images = to_float(data.labelled.images[index]).to(device)
-    labels = data.labelled.labels[index].long().to(device)
+    index = _share(run.labelled_sampler.next(settings.batch_labelled), run.world)
+    images = to_float(_to_device(data.labelled.images[index], device))
+    labels = _to_device(data.labelled.labels[index], device).long()
     return _augment(images, labels, settings, run.generator)
 
 
 def _unlabelled_batch(run: _Run, data: StageData, settings: StageSettings, device: torch.device) -> torch.Tensor:
     assert run.unlabelled_sampler is not None and data.unlabelled is not None
-    index = run.unlabelled_sampler.next(settings.batch_unlabelled)
-    images = to_float(data.unlabelled.images[index]).to(device)
+    index = _share(run.unlabelled_sampler.next(settings.batch_unlabelled), run.world)
+    images = to_float(_to_device(data.unlabelled.images[index], device))
     return _augment(images, None, settings, run.generator)[0]
 
 
@@ -190,13 +295,14 @@ def _set_training(model: nn.Module, training: bool) -> None:
 
 
 @torch.no_grad()
-def _predict(model: nn.Module, images: torch.Tensor) -> torch.Tensor:
-    """Logits of a model in eval mode (the model's mode is restored afterwards)."""
+def _predict(model: nn.Module, images: torch.Tensor, precision: Precision) -> torch.Tensor:
+    """Float32 logits of a model in eval mode (the model's mode is restored afterwards)."""
     was_training = model.training
     _set_training(model, False)
-    logits = forward_padded(model, normalize(images)).float()
+    with precision.autocast():
+        logits = forward_padded(model, normalize(images))
     _set_training(model, was_training)
-    return logits
+    return logits.float()
 
 
 def _step(run: _Run, data: StageData, settings: StageSettings, weight: float, t: int,
@@ -207,7 +313,7 @@ def _step(run: _Run, data: StageData, settings: StageSettings, weight: float, t:
     unlabelled_weight, pixel_weight = weight, None
     if settings.unlabelled_loss in ("mixview", "mixview_public"):
         x_unl = _unlabelled_batch(run, data, settings, device)
-        y_online = _predict(run.model, x_unl).argmax(dim=1)  # ỹ_i = N_i(x_i), online, hard
+        y_online = _predict(run.model, x_unl, run.precision).argmax(dim=1)  # ỹ_i = N_i(x_i), online, hard
         pair = torch.arange(x_unl.shape[0], device=device) % x_lab.shape[0]
         variant = "paper" if settings.unlabelled_loss == "mixview" else "public_code"
         x_mix, y_mix = mixview(x_lab[pair], y_lab[pair], x_unl, y_online, data.ignore_index,
@@ -218,18 +324,30 @@ def _step(run: _Run, data: StageData, settings: StageSettings, weight: float, t:
     else:
         x_mix = y_mix = None
     batch = x_lab if x_mix is None else torch.cat([x_lab, x_mix])
-    logits = forward_padded(run.model, normalize(batch))
+    with run.precision.autocast():
+        logits = forward_padded(run.network, normalize(batch))
     supervised = cross_entropy(logits[: x_lab.shape[0]], y_lab, data.ignore_index)
     unlabelled = torch.zeros((), device=device)
     if x_mix is not None:
         unlabelled = cross_entropy(logits[x_lab.shape[0]:], y_mix, data.ignore_index, pixel_weight)
     loss = supervised + unlabelled_weight * unlabelled
-    run.optimizer.zero_grad(set_to_none=True)
-    loss.backward()
-    run.optimizer.step()
+    _optimise(run, loss)
+    broadcast_buffers(run.model, run.world)
     if run.teacher is not None:
         _update_teacher(run.teacher, run.model, ema_decay(t, settings.ema_decay))
     return float(loss.detach()), float(supervised.detach()), float(unlabelled.detach()), batch.shape[0]
+
+
+def _optimise(run: _Run, loss: torch.Tensor) -> None:
+    """Backward pass and SGD step; with fp16, through the GradScaler (skips steps with inf/NaN gradients)."""
+    run.optimizer.zero_grad(set_to_none=True)
+    if run.scaler is None:
+        loss.backward()
+        run.optimizer.step()
+        return
+    run.scaler.scale(loss).backward()
+    run.scaler.step(run.optimizer)
+    run.scaler.update()
 
 
 def _classmix_batch(run: _Run, data: StageData, settings: StageSettings,
@@ -238,7 +356,8 @@ def _classmix_batch(run: _Run, data: StageData, settings: StageSettings,
     assert run.teacher is not None
     x_a = _unlabelled_batch(run, data, settings, device)
     x_b = _unlabelled_batch(run, data, settings, device)
-    p_a, p_b = _predict(run.teacher, x_a).softmax(dim=1), _predict(run.teacher, x_b).softmax(dim=1)
+    p_a = _predict(run.teacher, x_a, run.precision).softmax(dim=1)
+    p_b = _predict(run.teacher, x_b, run.precision).softmax(dim=1)
     conf_a, y_a = p_a.max(dim=1)
     conf_b, y_b = p_b.max(dim=1)
     mask = class_mix_mask(y_a, data.ignore_index, run.generator)
@@ -267,7 +386,8 @@ def _write_outputs(run: _Run, settings: StageSettings, model_settings: ModelSett
                 **job.provenance.get("config", {})},
         inputs=job.provenance.get("inputs", {}), seed=settings.seed,
         num_classes=int(job.provenance["num_classes"]), classes=list(job.provenance["classes"]),
-        dataset=str(job.provenance["dataset"]), iterations=settings.iterations, **extra,
+        dataset=str(job.provenance["dataset"]), iterations=settings.iterations, precision=run.precision.label,
+        **extra,
     )
     state = {k: v.detach().cpu().contiguous() for k, v in run.model.state_dict().items()}
     save_checkpoint(job.checkpoint, state, provenance)

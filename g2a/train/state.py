@@ -1,10 +1,14 @@
-"""Resumable training state: saved atomically beside (not inside) a stage's declared outputs."""
+"""Resumable training state: saved atomically beside (not inside) a stage's declared outputs.
+
+Under DDP rank 0 writes the one state file; it holds every rank's RNG states (`ranks`, in rank order) and
+each rank restores its own. Weights, optimiser, GradScaler, samplers and curve are the same on every rank.
+"""
 
 from __future__ import annotations
 
 import pickle
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import torch
 
@@ -14,17 +18,26 @@ if TYPE_CHECKING:
     from g2a.train.stage import _Run
 
 
-def save_state(path: Path, key: str, run: _Run) -> None:
-    """Write everything a resume needs: weights, optimiser, RNG states, sampler positions, curve."""
+def rng_state(run: _Run) -> dict[str, Any]:
+    """This process's random-number states: its generator, torch's CPU RNG and its CUDA device's RNG."""
+    cuda = torch.cuda.get_rng_state(run.device) if run.device.type == "cuda" else None
+    return {"generator": run.generator.get_state(), "torch_rng": torch.get_rng_state(), "cuda_rng": cuda}
+
+
+def save_state(path: Path, key: str, run: _Run, ranks: list[dict[str, Any]] | None = None) -> None:
+    """Write everything a resume needs: weights, optimiser, GradScaler, RNG states, sampler positions, curve.
+
+    `ranks`: every rank's `rng_state` (default: this process's alone).
+    """
     state = {
         "key": key,
         "iteration": run.iteration,
         "model": run.model.state_dict(),
         "optimizer": run.optimizer.state_dict(),
+        "scaler": None if run.scaler is None else run.scaler.state_dict(),
         "teacher": None if run.teacher is None else run.teacher.state_dict(),
-        "generator": run.generator.get_state(),
-        "torch_rng": torch.get_rng_state(),
-        "cuda_rng": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else [],
+        "sampler_generator": run.sampler_generator.get_state(),
+        "ranks": ranks if ranks is not None else [rng_state(run)],
         "labelled_sampler": run.labelled_sampler.state_dict(),
         "unlabelled_sampler": None if run.unlabelled_sampler is None else run.unlabelled_sampler.state_dict(),
         "curve": run.curve,
@@ -42,20 +55,27 @@ def load_state(path: Path, key: str, run: _Run) -> bool:
     except (OSError, RuntimeError, EOFError, ValueError, pickle.UnpicklingError) as error:
         print(f"ignoring unreadable training state {path} ({type(error).__name__}); starting over")
         return False
-    if state.get("key") != key:
+    if state.get("key") != key or len(state.get("ranks", [])) != run.world.size:
         print(f"ignoring training state {path}: it belongs to another configuration or inputs; starting over")
         return False
     run.model.load_state_dict(state["model"])
     run.optimizer.load_state_dict(state["optimizer"])
+    if run.scaler is not None and state["scaler"] is not None:
+        run.scaler.load_state_dict(state["scaler"])
     if run.teacher is not None and state["teacher"] is not None:
         run.teacher.load_state_dict(state["teacher"])
-    run.generator.set_state(state["generator"])
-    torch.set_rng_state(state["torch_rng"])
-    if state["cuda_rng"] and torch.cuda.is_available():
-        torch.cuda.set_rng_state_all(state["cuda_rng"])
+    run.sampler_generator.set_state(state["sampler_generator"])
+    _restore_rng(run, state["ranks"][run.world.rank])
     run.labelled_sampler.load_state_dict(state["labelled_sampler"])
     if run.unlabelled_sampler is not None and state["unlabelled_sampler"] is not None:
         run.unlabelled_sampler.load_state_dict(state["unlabelled_sampler"])
     run.iteration = int(state["iteration"])
     run.curve = list(state["curve"])
     return True
+
+
+def _restore_rng(run: _Run, saved: dict[str, Any]) -> None:
+    run.generator.set_state(saved["generator"])  # after the sampler generator: one object for one process
+    torch.set_rng_state(saved["torch_rng"])
+    if saved["cuda_rng"] is not None and run.device.type == "cuda":
+        torch.cuda.set_rng_state(saved["cuda_rng"], run.device)

@@ -45,6 +45,7 @@ rule train_baseline:
         hyperparameters=lambda wc: {"train": baseline_settings_dict(config, wc.method),
                                     "model": config.get("model", {})},
         settings_json=lambda wc: json.dumps(baseline_settings_dict(config, wc.method)),
+        launcher=lambda wc: train_launcher(baseline_settings_dict(config, wc.method)),
         labelled=lambda wc: " ".join(f"--labelled {s}" + (f"={x}" if x else "")
                                      for s, x in baselines_of(wc).sources(wc.method)[0]),
         unlabelled=lambda wc: " ".join(f"--unlabelled {s}" for s in baselines_of(wc).sources(wc.method)[1]),
@@ -61,7 +62,7 @@ rule train_baseline:
         mem_mb=8000,
         runtime=240,
     shell:
-        "g2a train --config {params.config} --stage {wildcards.method} {params.labelled} {params.unlabelled} "
+        "{params.launcher} train --config {params.config} --stage {wildcards.method} {params.labelled} {params.unlabelled} "
         "--settings '{params.settings_json}' --out {output.checkpoint} --curve {output.curve} "
         "--state {params.state} --threads {threads} > {log} 2>&1"
 

@@ -57,6 +57,8 @@ for _i in range(1, MAX_STAGES + 1):
             stage=f"N{_i}",
             hyperparameters=lambda wc, i=_i: train_hyperparameters(wc, i),
             settings_json=lambda wc, i=_i: json.dumps(chain_of(wc).settings(config, i)),
+            # `g2a`, or torchrun with train.processes processes (DDP): bound here, not in the shell text
+            launcher=lambda wc, i=_i: train_launcher(chain_of(wc).settings(config, i)),
             labelled=lambda wc, input, i=_i: labelled_args(wc, input, i),
             unlabelled=lambda wc, i=_i: f"--unlabelled {chain_of(wc).train_frames(i)}" if i >= 2 else "",
             init=lambda wc, input: f"--init {input.init}" if input.init else "",
@@ -73,7 +75,7 @@ for _i in range(1, MAX_STAGES + 1):
             mem_mb=8000,
             runtime=120,
         shell:
-            "g2a train --config {params.config} --stage {params.stage} {params.labelled} {params.unlabelled} {params.init} --settings '{params.settings_json}' "
+            "{params.launcher} train --config {params.config} --stage {params.stage} {params.labelled} {params.unlabelled} {params.init} --settings '{params.settings_json}' "
             "--out {output.checkpoint} --curve {output.curve} --state {params.state} --threads {threads} "
             "> {log} 2>&1"
 

@@ -10,6 +10,7 @@ from g2a.workflow import (
     baseline_settings_dict,
     freeze_config,
     source_hash,
+    train_launcher,
 )
 from g2a.errors import G2AError
 
