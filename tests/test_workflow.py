@@ -171,3 +171,14 @@ def test_lint_is_clean(tmp_path: Path) -> None:
     write_config(tmp_path)
     result = snakemake(tmp_path, "--lint", check=False)
     assert result.returncode == 0 and "Congratulations" in result.stdout + result.stderr, result.stdout[-3000:]
+
+
+def test_processes_launch_a_training_job_under_torchrun(tmp_path: Path) -> None:
+    stages = yaml.safe_load((REPO / "config" / "test.yaml").read_text()).get("stages", {})
+    write_config(tmp_path, stages={**stages, "2": {**stages.get("2", {}), "processes": 2}})
+    commands = [line for line in snakemake(tmp_path, "-n", "-p", "results/synth/ours/N2.pt").stdout.splitlines()
+                if " train --config " in line]
+    assert len(commands) == 2, commands
+    assert "Shell command: g2a train " in commands[0] and "--stage N1" in commands[0]
+    assert "torchrun --standalone --nproc_per_node=2 -m g2a.cli train " in commands[1]
+    assert "--stage N2" in commands[1] and '"processes": 2' in commands[1]

@@ -9,7 +9,7 @@ from fixtures import fixture_config
 
 from g2a.config import dataset_spec
 from g2a.errors import ConfigError
-from g2a.workflow import Baselines, Chain, baseline_settings_dict, stage_settings_dict
+from g2a.workflow import Baselines, Chain, baseline_settings_dict, stage_settings_dict, train_launcher
 
 R = Path("results/fixture")
 
@@ -111,3 +111,8 @@ def test_ablation_settings_apply_from_stage_two(tmp_path: Path) -> None:
     assert chain.settings(config, 1)["unlabelled_loss"] == "none"  # N_1 is supervised anyway
     with pytest.raises(ConfigError, match="no ablation 'nope'"):
         Chain.from_config(chain.spec, Path("results"), {"ablations": {}}, "ablations/nope")
+
+
+def test_training_jobs_start_under_torchrun_with_several_processes() -> None:
+    assert train_launcher({"processes": 1}) == train_launcher({}) == "g2a"
+    assert train_launcher({"processes": 4}) == "torchrun --standalone --nproc_per_node=4 -m g2a.cli"

@@ -1,0 +1,55 @@
+"""On CUDA (skipped without): a few iterations match the CPU's; a MixView stage trains with bf16 / fp16."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from pathlib import Path
+
+import pytest
+import torch
+from test_train import MODEL, SETTINGS, _data, _job
+
+from g2a.inference import model_from_checkpoint, predict_batches
+from g2a.models import load_checkpoint
+from g2a.train.settings import StageSettings
+from g2a.train.stage import train_stage
+
+pytestmark = [pytest.mark.gpu, pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")]
+GPU_CHECK = Path(__file__).resolve().parents[1] / "benchmarks" / "gpu_check.py"
+
+
+def _gpu_check():
+    spec = importlib.util.spec_from_file_location("gpu_check", GPU_CHECK)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_cuda_fp32_losses_match_the_cpu() -> None:
+    check = _gpu_check()
+    check.deterministic_cuda()
+    batches = check.make_batches(4, 2, (32, 48), 9, seed=0)
+    state = check.initial_state(9, "tu-mobilenetv3_small_100", seed=0)
+    common = dict(classes=9, encoder="tu-mobilenetv3_small_100", lr=0.01)
+    cpu = check.train(state, batches, torch.device("cpu"), None, **common)
+    cuda = check.train(state, batches, torch.device("cuda"), None, **common)
+    assert check.max_relative_difference(cuda.losses, cpu.losses) < 1e-2, (cpu.losses, cuda.losses)
+    for amp in ("bf16", "fp16"):
+        mixed = check.train(state, batches, torch.device("cuda"), amp, **common)
+        assert all(math.isfinite(v) for v in mixed.losses) and mixed.name == f"cuda {amp}"
+
+
+@pytest.mark.parametrize("amp", [None, "bf16", "fp16"])
+def test_mixview_stage_and_inference_on_cuda(tmp_path: Path, amp: str | None) -> None:
+    cuda = torch.device("cuda")
+    settings = StageSettings(**SETTINGS, amp=amp)  # 6 iterations, resumable state saved at 2 and 4
+    path = train_stage(_data(), settings, MODEL, _job(tmp_path, "cuda"), cuda)
+    weights, meta = load_checkpoint(path)
+    assert meta["precision"] == (amp or "fp32")
+    assert all(w.device.type == "cpu" and torch.isfinite(w).all() for w in weights.values()
+               if w.dtype.is_floating_point)
+    model, _ = model_from_checkpoint(path, cuda)
+    images = _data().labelled.images.numpy()
+    labels, confidence = next(predict_batches(model, images, 4, cuda, with_confidence=True))
+    assert labels.shape == (4, *images.shape[1:3]) and ((confidence > 0) & (confidence <= 1)).all()
