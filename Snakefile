@@ -17,8 +17,11 @@ validate(config, "workflow/schemas/config.schema.json")
 wildcard_constraints:
     dataset="[A-Za-z0-9_-]+",
     frame_list="[A-Za-z0-9_.-]+",
-    chain="ours|ablations/[a-z0-9_]+",
-    eval_dir="(ablations/[a-z0-9_]+/)?",
+    chain="ours|seeds/[0-9]+|(ablations|variants)/[a-z0-9_]+(/seeds/[0-9]+)?",
+    eval_dir="((ablations|variants)/[a-z0-9_]+/)?(seeds/[0-9]+/)?",
+    replica="(seeds/[0-9]+/)?",
+    upto="(upto[0-9]+/)?",
+    bdir="(baselines/upto[0-9]+/)?",
 
 
 include: "workflow/rules/common.smk"
@@ -26,6 +29,7 @@ include: "workflow/rules/data.smk"
 include: "workflow/rules/chain.smk"
 include: "workflow/rules/baselines.smk"
 include: "workflow/rules/report.smk"
+include: "workflow/rules/paper.smk"
 
 
 rule all:

@@ -122,3 +122,11 @@ ablations:                # chains beside the method: results/<ds>/ablations/<na
   interval_3: {interval: 3}                              # heights 1, 4, 7, 10
   mixview_public: {train: {unlabelled_loss: mixview_public}}  # the public code's MixView
   scratch: {train: {init: scratch}}                      # every stage from scratch, as the paper
+
+variants:                 # improvements beyond the paper: rows of the main table (results/<ds>/variants/<name>/)
+  confident: {pseudolabel: {confidence: 0.9}}   # pseudo-label pixels below 0.9 softmax confidence are ignored
+
+paper:                    # the paper's tables and figures: snakemake --cores 2 results/synth/paper/index.md
+  seeds: [0, 1, 2]        # the main table's rows are means over these train seeds (the rest: train.seed only)
+  adaptability_stages: [4, 7, 10]   # maximum heights of Fig. 8 (each costs two baseline trainings on 2 cores)
+  qualitative: {frames: 1}   # frames per height; heights: lowest, middle, top flight height unless listed

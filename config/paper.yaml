@@ -22,3 +22,6 @@ baselines:
   train: {iterations: 75000}
 pseudolabel: {batch_size: 16, confidence: null}
 eval: {batch_size: 16}
+paper:
+  seeds: [0, 1, 2]
+  adaptability_stages: [2, 3, 4, 5, 6, 7, 8, 9, 10]   # every maximum height, as the paper's Fig. 8

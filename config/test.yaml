@@ -29,8 +29,18 @@ train:
   batch_unlabelled: 2
   checkpoint_every: 2
   seed: 0
-stages: {}
+stages: {"1": {iterations: 4}}   # replaces config.yaml's 800-iteration N_1 (Snakemake merges the two files)
 pseudolabel: {batch_size: 8, confidence: null}
 eval: {batch_size: 8}
 baselines:
   train: {iterations: 4}
+ablations:
+  no_mixview: {train: {unlabelled_loss: none}}
+  no_nearest_neighbour: {nearest_neighbour: false}
+  interval_2: {interval: 2}
+variants:
+  confident: {pseudolabel: {confidence: 0.5}}
+paper:
+  seeds: [0, 1]
+  ablations: [no_mixview, no_nearest_neighbour, interval_2]   # config.yaml's other ablations are merged in too
+  qualitative: {frames: 1}

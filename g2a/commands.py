@@ -169,6 +169,8 @@ def register_pseudolabel(sub: argparse._SubParsersAction, add_config: AddConfig)
     p.add_argument("--height", type=float, action="append", required=True,
                    help="height of those frames in metres (one per --frames)")
     p.add_argument("--out", action="append", required=True, help="label shard to write (one per --frames)")
+    p.add_argument("--confidence", type=float,
+                   help="pixels whose top softmax score is below this become ignore (default: pseudolabel.confidence)")
     _add_runtime(p)
     p.set_defaults(func=run_pseudolabel)
 
@@ -182,10 +184,11 @@ def run_pseudolabel(args: argparse.Namespace) -> int:
         raise G2AError("give one --height and one --out for each --frames")
     config = load_config(args.config)
     options = config.get("pseudolabel", {})
+    confidence = args.confidence if args.confidence is not None else options.get("confidence")
     device = _runtime(args, config)
     for frames, height, out in zip(args.frames, args.height, args.out, strict=True):
         written = pseudolabel(Path(args.checkpoint), Path(frames), Path(out), height=height, device=device,
-                              batch_size=options.get("batch_size", 32), confidence=options.get("confidence"),
+                              batch_size=options.get("batch_size", 32), confidence=confidence,
                               progress=not args.no_progress)
         print(f"wrote {written}")
     return 0
@@ -267,5 +270,7 @@ def run_provenance(args: argparse.Namespace) -> int:
     return 0
 
 
+from g2a.paper_commands import register_paper  # noqa: E402  (its own module: the paper's tables and figures)
+
 REGISTRY = [register_synth, register_prepare, register_inspect, register_pseudolabel, register_train, register_eval,
-            register_plot, register_provenance]
+            register_plot, register_paper, register_provenance]

@@ -6,6 +6,8 @@ Paths, under `results/<dataset>/`:
   <chain>/shards/X<k>_by_N<j>.h5      pseudo-labels of height k made by N_j (g2a pseudolabel)
   eval_N<i>.csv                       evaluation of the main chain's N_i (g2a eval); other chains:
   <chain>/eval_N<i>.csv
+  [seeds/<s>/]baselines/[upto<i>/]<method>.pt, eval_<method>.csv   the baselines (of a seed, up to h_i)
+  paper/                              the paper's tables and figures (g2a.paper)
 Stage i trains on Ψ_i = ground truth of height 1 ∪ X_k by N_k (k = 2..i-1, refreshed after stage k)
 ∪ X_i by N_{i-1} (nearest-neighbour pseudo-labels), plus the unlabelled frames U_i for MixView.
 """
@@ -22,6 +24,20 @@ from g2a.data.spec import DatasetSpec, HeightSpec
 from g2a.errors import ConfigError
 
 MAIN_CHAIN = "ours"
+# the paper target's index: (section title, file under results/<ds>/paper/), tables as Markdown, figures as PNG
+PAPER_SECTIONS = (
+    ("Main table (paper Tables 3/4)", "main_table.md"),
+    ("mIoU against flight height", "miou_vs_height.png"),
+    ("Generalisation to the test sequence (Table 5)", "generalisation.md"),
+    ("Adaptability to the maximum height (Fig. 8)", "adaptability.md"),
+    ("Adaptability plot", "adaptability.png"),
+    ("Progression of N_i (Fig. 9)", "progression.md"),
+    ("Progression plot", "progression.png"),
+    ("Ablations (Fig. 10)", "ablations.md"),
+    ("Ablations plot", "ablations.png"),
+    ("Per-class IoU (Tables 8/9)", "per_class.md"),
+    ("Predictions (Fig. 6/7)", "qualitative.png"),
+)
 BASELINES = ("ground_only", "pseudo_labeling", "classmix", "oracle")
 PACKAGE_DIR = Path(__file__).resolve().parent
 
@@ -47,13 +63,30 @@ def source_hash(kind: str) -> str:
     return digest.hexdigest()[:16]
 
 
+SEEDS = "seeds"
+VARIANT_SECTIONS = ("ablations", "variants")  # config sections of chains beside the method
+
+
+def split_seed(name: str) -> tuple[str, int | None]:
+    """'variants/x/seeds/2' -> ('variants/x', 2); 'seeds/1' -> ('ours', 1); 'ours' -> ('ours', None)."""
+    parts = name.split("/")
+    if len(parts) >= 2 and parts[-2] == SEEDS:
+        if not parts[-1].isdigit():
+            raise ConfigError(f"chain {name!r}: the seed must be a whole number", fix="e.g. seeds/1")
+        return "/".join(parts[:-2]) or MAIN_CHAIN, int(parts[-1])
+    return name, None
+
+
 @dataclass(frozen=True)
 class Chain:
-    """One progressive chain over the heights of a data set: the method, or one of its ablations.
+    """One progressive chain over the heights of a data set: the method, one of its variants, or a seed.
 
-    `name` is "ours" (the method) or "ablations/<variant>"; a variant may sample every `interval`-th
-    height (the paper's Table 7), drop the nearest-neighbour pseudo-labels (Ψ_i = heights 1..i-1 only), or
-    override train settings of the stages i >= 2. N_1 (Ground-only) is shared by every chain.
+    `name` is "ours" (the method), "ablations/<v>" (config `ablations:`, the paper's Fig. 10),
+    "variants/<v>" (config `variants:`, improvements beyond the paper), or any of these with
+    "/seeds/<s>" appended ("seeds/<s>" alone: the method) to repeat it with train seed s. A variant may
+    sample every `interval`-th height (the paper's Table 7), drop the nearest-neighbour pseudo-labels
+    (Ψ_i = heights 1..i-1 only), or override train settings of the stages i >= 2 and pseudo-label options.
+    N_1 (Ground-only) is shared by every chain of one seed.
     """
 
     spec: DatasetSpec
@@ -62,20 +95,27 @@ class Chain:
     interval: int = 1
     nearest_neighbour: bool = True
     train: tuple[tuple[str, Any], ...] = ()  # overrides of the stages i >= 2
+    pseudolabel: tuple[tuple[str, Any], ...] = ()  # overrides of `pseudolabel:`
+    seed: int | None = None  # None: the config's train.seed
 
     @classmethod
     def from_config(cls, spec: DatasetSpec, results: Path, config: dict[str, Any], name: str = MAIN_CHAIN) -> Chain:
-        """The chain called `name` ("ours" or "ablations/<variant>" of the config's `ablations:`)."""
-        if name == MAIN_CHAIN:
-            return cls(spec, results)
-        variant = name.removeprefix("ablations/")
-        ablations = config.get("ablations", {})
-        if variant not in ablations:
-            raise ConfigError(f"no ablation {variant!r} in the config (known: {', '.join(sorted(ablations))})",
-                              fix="add it under `ablations:` or pick a known one")
-        entry = ablations[variant]
+        """The chain called `name` (see the class docstring)."""
+        base, seed = split_seed(name)
+        if base == MAIN_CHAIN:
+            return cls(spec, results, name, seed=seed)
+        section, _, variant = base.partition("/")
+        if section not in VARIANT_SECTIONS:
+            raise ConfigError(f"unknown chain {name!r}",
+                              fix="use ours, seeds/<s>, ablations/<name> or variants/<name> (+ /seeds/<s>)")
+        entries = config.get(section) or {}
+        if variant not in entries:
+            raise ConfigError(f"no {section[:-1]} {variant!r} in the config (known: {', '.join(sorted(entries))})",
+                              fix=f"add it under `{section}:` or pick a known one")
+        entry = entries[variant]
         return cls(spec, results, name, int(entry.get("interval", 1)), bool(entry.get("nearest_neighbour", True)),
-                   tuple(sorted(entry.get("train", {}).items())))
+                   tuple(sorted(entry.get("train", {}).items())), tuple(sorted(entry.get("pseudolabel", {}).items())),
+                   seed)
 
     @property
     def heights(self) -> tuple[HeightSpec, ...]:
@@ -101,7 +141,13 @@ class Chain:
         settings = stage_settings_dict(config, i)
         if i >= 2:
             settings.update(dict(self.train))
+        if self.seed is not None:
+            settings["seed"] = self.seed
         return settings
+
+    def pseudolabel_options(self, config: dict[str, Any]) -> dict[str, Any]:
+        """`pseudolabel:` of the config with this chain's overrides."""
+        return {**config.get("pseudolabel", {}), **dict(self.pseudolabel)}
 
     # --- paths ---
     @property
@@ -114,9 +160,14 @@ class Chain:
     def train_frames(self, i: int) -> Path:
         return self.frames(self.height(i).train.name)
 
+    @property
+    def replica(self) -> Path:
+        """Folder of this chain's seed below results/<dataset>/: the root itself, or seeds/<s>."""
+        return self.root if self.seed is None else self.root / SEEDS / str(self.seed)
+
     def checkpoint(self, i: int) -> Path:
-        if i == 1:  # Ground-only N_1 is the same model in every chain
-            return self.root / MAIN_CHAIN / "N1.pt"
+        if i == 1:  # Ground-only N_1 is the same model in every chain of a seed
+            return self.root / MAIN_CHAIN / "N1.pt" if self.seed is None else self.replica / "N1.pt"
         return self.root / self.name / f"N{i}.pt"
 
     def curve(self, i: int) -> Path:
@@ -135,7 +186,8 @@ class Chain:
 
     @staticmethod
     def name_of_eval_dir(eval_dir: str) -> str:
-        """Chain name of an eval CSV's folder below results/<ds>/: '' -> ours, 'ablations/x/' -> ablations/x."""
+        """Chain name of an eval CSV's folder below results/<ds>/: '' -> ours, 'ablations/x/' -> ablations/x,
+        'seeds/1/' -> seeds/1."""
         return eval_dir.rstrip("/") or MAIN_CHAIN
 
     # --- what each stage reads ---
@@ -188,13 +240,20 @@ def stage_settings_dict(config: dict[str, Any], i: int) -> dict[str, Any]:
 
 @dataclass(frozen=True)
 class Baselines:
-    """The comparison models of one data set, trained with the same trainer (paper Sec. V, plus an Oracle)."""
+    """The comparison models of one data set and seed, trained with the same trainer (paper Sec. V, plus an
+    Oracle). `stages` < the chain's length trains them on heights 1..stages only (the paper's Fig. 8)."""
 
     chain: Chain
+    stages: int | None = None  # None: every height of the chain
+
+    @property
+    def length(self) -> int:
+        return self.chain.length if self.stages is None else self.stages
 
     @property
     def root(self) -> Path:
-        return self.chain.root / "baselines"
+        root = self.chain.replica / "baselines"
+        return root if self.length == self.chain.length else root / f"upto{self.length}"
 
     def checkpoint(self, method: str) -> Path:
         if method == "ground_only":  # Ground-only is the chain's N_1
@@ -205,26 +264,38 @@ class Baselines:
         return self.root / f"{method}.curve.csv"
 
     def state(self, method: str) -> Path:
-        return self.chain.root / ".state" / "baselines" / f"{method}.state"
+        return self.chain.root / ".state" / self.root.relative_to(self.chain.root) / f"{method}.state"
 
     def shard(self, k: int) -> Path:
         """Pseudo-labels of height k made by N_1 (the Pseudo-Labeling baseline labels every height at once)."""
-        return self.root / "shards" / f"X{k}_by_N1.h5"
+        return self.chain.replica / "baselines" / "shards" / f"X{k}_by_N1.h5"
 
     def eval_csv(self, method: str) -> Path:
-        return self.chain.root / f"eval_{method}.csv"
+        if self.length == self.chain.length:
+            return self.chain.replica / f"eval_{method}.csv"
+        return self.root / f"eval_{method}.csv"
+
+    @staticmethod
+    def of_dirs(spec: DatasetSpec, results: Path, config: dict[str, Any], replica: str, upto: str) -> Baselines:
+        """The Baselines of a seed folder ('' or 'seeds/<s>/') and a height folder ('' or 'upto<i>/')."""
+        chain = Chain.from_config(spec, results, config, replica.rstrip("/") or MAIN_CHAIN)
+        stages = int(upto.strip("/").removeprefix("upto")) if upto else None
+        if stages is not None and not 2 <= stages <= chain.length:
+            raise ConfigError(f"baselines up to stage {stages}: data set {spec.name!r} has {chain.length} heights",
+                              fix=f"use upto2 … upto{chain.length}")
+        return Baselines(chain, stages)
 
     def sources(self, method: str) -> tuple[list[tuple[Path, Path | None]], list[Path]]:
         """(labelled sources, unlabelled stores) of a trained baseline."""
         chain = self.chain
         ground = [(chain.train_frames(1), None)]
-        flight = range(2, chain.length + 1)
+        flight = range(2, self.length + 1)
         if method == "pseudo_labeling":  # Lee 2013: N_1's labels of every flight height
             return ground + [(chain.train_frames(k), self.shard(k)) for k in flight], []
         if method == "classmix":  # Olsson et al.: mixing between unlabelled images, EMA teacher
             return ground, [chain.train_frames(k) for k in flight]
         if method == "oracle":  # true labels of every height: the upper bound
-            unlabelled = [h for h in chain.heights[1:] if not h.train.labelled]
+            unlabelled = [h for h in chain.heights[1 : self.length] if not h.train.labelled]
             if unlabelled:
                 raise ConfigError(
                     f"data set {chain.spec.name!r} has no labels for the training frames of "
@@ -235,10 +306,155 @@ class Baselines:
         raise ConfigError(f"unknown baseline {method!r}", fix=f"use one of {', '.join(BASELINES)}")
 
 
-def baseline_settings_dict(config: dict[str, Any], method: str) -> dict[str, Any]:
+def baseline_settings_dict(config: dict[str, Any], method: str, seed: int | None = None) -> dict[str, Any]:
     """`train:` with `baselines.train` and `baselines.<method>` on top; the method fixes the unlabelled loss."""
     baselines = config.get("baselines", {})
     settings = {**config.get("train", {}), "init": "scratch", **baselines.get("train", {}),
                 **baselines.get(method, {})}
     settings["unlabelled_loss"] = "classmix" if method == "classmix" else "none"
+    if seed is not None:
+        settings["seed"] = seed
     return settings
+
+
+@dataclass(frozen=True)
+class PaperPlan:
+    """Which eval CSVs, checkpoints and frame stores each of the paper's tables reads (config `paper:`).
+
+    Seeds: the main table's methods run once per seed in `paper.seeds`; the config's train.seed is the main
+    chain (results/<ds>/), any other seed s lives in results/<ds>/seeds/<s>/. Ablations, adaptability and
+    progression use the main seed only.
+    """
+
+    spec: DatasetSpec
+    results: Path
+    config: dict[str, Any]
+
+    @property
+    def options(self) -> dict[str, Any]:
+        return self.config.get("paper") or {}
+
+    @property
+    def root(self) -> Path:
+        return self.results / self.spec.name
+
+    @property
+    def out(self) -> Path:
+        return self.root / "paper"
+
+    @property
+    def main_seed(self) -> int:
+        return int(self.config.get("train", {}).get("seed", 0))
+
+    @property
+    def seeds(self) -> list[int]:
+        return [int(s) for s in self.options.get("seeds", [self.main_seed])]
+
+    def replica(self, seed: int) -> str:
+        """'' for the main seed, 'seeds/<s>/' for another."""
+        return "" if seed == self.main_seed else f"{SEEDS}/{seed}/"
+
+    def chain(self, name: str = MAIN_CHAIN) -> Chain:
+        return Chain.from_config(self.spec, self.results, self.config, name)
+
+    def _names(self, section: str) -> list[str]:
+        known = list(self.config.get(section) or {})
+        chosen = self.options.get(section, known)
+        unknown = sorted(set(chosen) - set(known))
+        if unknown:
+            raise ConfigError(f"paper.{section} names {', '.join(unknown)}, which `{section}:` does not define",
+                              fix=f"add them under `{section}:` or remove them from paper.{section}")
+        return list(chosen)
+
+    def _per_seed(self, relative: str) -> list[Path]:
+        return [self.root / f"{self.replica(seed)}{relative}" for seed in self.seeds]
+
+    def main_runs(self) -> list[tuple[str, list[Path]]]:
+        """Rows of the main table: (method, its final model's eval CSV per seed)."""
+        n = self.chain().length
+        runs = [("Ground-only", self._per_seed("eval_N1.csv")),
+                ("Pseudo-Labeling", self._per_seed("eval_pseudo_labeling.csv")),
+                ("ClassMix", self._per_seed("eval_classmix.csv")),
+                ("Ours", self._per_seed(f"eval_N{n}.csv"))]
+        for variant in self._names("variants"):
+            chain = self.chain(f"variants/{variant}")
+            runs.append((f"Ours + {variant}", [self.root / f"variants/{variant}" / f"{self.replica(seed)}"
+                                               f"eval_N{chain.length}.csv" for seed in self.seeds]))
+        runs.append(("Oracle", self._per_seed("eval_oracle.csv")))
+        return runs
+
+    def ablation_runs(self) -> list[tuple[str, list[Path]]]:
+        """Rows of the ablation table: Ground-only, the method (interval 1 m) and each ablation's final model."""
+        runs = [("Ground-only", [self.root / "eval_N1.csv"]),
+                ("Ours", [self.root / f"eval_N{self.chain().length}.csv"])]
+        for name in self._names("ablations"):
+            chain = self.chain(f"ablations/{name}")
+            runs.append((name, [chain.eval_csv(chain.length)]))
+        return runs
+
+    def adaptability_stages(self) -> list[int]:
+        n = self.chain().length
+        stages = [int(i) for i in self.options.get("adaptability_stages", range(2, n + 1))]
+        bad = [i for i in stages if not 2 <= i <= n]
+        if bad:
+            raise ConfigError(f"paper.adaptability_stages has {bad}: data set {self.spec.name!r} has stages 2..{n}")
+        return stages
+
+    def adaptability_curves(self) -> list[tuple[str, float, Path]]:
+        """(method, maximum height h_i, eval CSV of that method trained up to h_i)."""
+        chain = self.chain()
+        curves = []
+        for i in self.adaptability_stages():
+            top = chain.height(i).height
+            baselines = Baselines(chain, None if i == chain.length else i)
+            curves += [("Ground-only", top, chain.eval_csv(1)),
+                       ("Pseudo-Labeling", top, baselines.eval_csv("pseudo_labeling")),
+                       ("ClassMix", top, baselines.eval_csv("classmix")),
+                       ("Ours", top, chain.eval_csv(i))]
+        return curves
+
+    def progression(self) -> dict[int, Path]:
+        chain = self.chain()
+        return {i: chain.eval_csv(i) for i in range(1, chain.length + 1)}
+
+    def per_class(self) -> dict[str, Path]:
+        return {"Ground-only": self.root / "eval_N1.csv", "Ours": self.root / f"eval_N{self.chain().length}.csv"}
+
+    def shares(self) -> Path:
+        return self.root / "inspect" / "summary.json"
+
+    def qualitative_models(self) -> dict[str, Path]:
+        chain = self.chain()
+        baselines = Baselines(chain)
+        return {"Ground-only": chain.checkpoint(1), "Pseudo-Labeling": baselines.checkpoint("pseudo_labeling"),
+                "ClassMix": baselines.checkpoint("classmix"), "Ours": chain.checkpoint(chain.length)}
+
+    def qualitative_stores(self) -> list[tuple[str, Path]]:
+        """(label, evaluation frame store) of the heights shown (default: the lowest, middle and top)."""
+        chain = self.chain()
+        evaluated = [h for h in self.spec.heights if h.eval is not None and h.height > self.spec.heights[0].height]
+        if not evaluated:
+            raise ConfigError(f"data set {self.spec.name!r} has no evaluation frames of a flight height")
+        wanted = (self.options.get("qualitative") or {}).get("heights")
+        if wanted is None:
+            picks = sorted({0, len(evaluated) // 2, len(evaluated) - 1})
+            shown = [evaluated[k] for k in picks]
+        else:
+            by_height = {h.height: h for h in evaluated}
+            missing = [w for w in wanted if float(w) not in by_height]
+            if missing:
+                raise ConfigError(f"paper.qualitative.heights has {missing}, which are not evaluation heights "
+                                  f"of {self.spec.name!r} ({', '.join(f'{h:g}' for h in sorted(by_height))})")
+            shown = [by_height[float(w)] for w in wanted]
+        return [(f"{h.height:g} m", chain.frames(h.eval.name)) for h in shown]
+
+    def qualitative_frames(self) -> int:
+        return int((self.options.get("qualitative") or {}).get("frames", 1))
+
+    def outputs(self) -> list[Path]:
+        """Every file of the paper target."""
+        names = ["main_table.csv", "main_table.md", "miou_vs_height.png", "generalisation.csv",
+                 "generalisation.md", "adaptability.csv", "adaptability.md", "adaptability.png",
+                 "progression.csv", "progression.md", "progression.png", "ablations.csv", "ablations.md",
+                 "ablations.png", "per_class.csv", "per_class.md", "qualitative.png"]
+        return [self.out / name for name in names]

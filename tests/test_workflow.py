@@ -46,8 +46,11 @@ def planned_jobs(workdir: Path, *targets: str) -> dict[str, int]:
 
 
 def write_config(workdir: Path, **changes: object) -> None:
+    """The test config with `changes`; a dict change is merged into that section (as Snakemake merges)."""
     config = yaml.safe_load((REPO / "config" / "test.yaml").read_text())
-    config.update(changes)
+    for key, value in changes.items():
+        config[key] = {**config[key], **value} if isinstance(value, dict) and isinstance(config.get(key), dict) \
+            else value
     (workdir / "test.yaml").write_text(yaml.safe_dump(config))
 
 

@@ -1,23 +1,25 @@
 # Baselines with the same trainer: Ground-only (= the chain's N_1), Pseudo-Labeling, ClassMix, Oracle.
-#   results/{dataset}/eval_{ground_only,pseudo_labeling,classmix,oracle}.csv
+#   results/{dataset}/{replica}eval_{ground_only,pseudo_labeling,classmix,oracle}.csv
+# {replica}: '' (the config's seed) or 'seeds/<s>/'; trained on heights 1..i only (the paper's Fig. 8):
+#   results/{dataset}/{replica}baselines/upto<i>/eval_<method>.csv
 
 
 rule pseudolabel_by_ground_only:
     """Pseudo-Labeling (Lee 2013): N_1 labels the frames of flight height k."""
     input:
-        checkpoint="results/{dataset}/ours/N1.pt",
-        frames=lambda wc: chain_of(wc).train_frames(flight_height_index(wc)),
+        checkpoint=lambda wc: replica_chain(wc).checkpoint(1),
+        frames=lambda wc: replica_chain(wc).train_frames(flight_height_index(wc)),
     output:
-        "results/{dataset}/baselines/shards/X{k}_by_N1.h5",
+        "results/{dataset}/{replica}baselines/shards/X{k}_by_N1.h5",
     params:
         config=CONFIG_FILE,
-        height=lambda wc: chain_of(wc).height(flight_height_index(wc)).height,
+        height=lambda wc: replica_chain(wc).height(flight_height_index(wc)).height,
         options=config.get("pseudolabel", {}),
         code=source_hash("pseudolabel"),
     log:
-        "results/{dataset}/logs/baselines/pseudolabel_X{k}_by_N1.log",
+        "results/{dataset}/logs/{replica}baselines/pseudolabel_X{k}_by_N1.log",
     benchmark:
-        "results/{dataset}/benchmarks/baselines/pseudolabel_X{k}_by_N1.tsv"
+        "results/{dataset}/benchmarks/{replica}baselines/pseudolabel_X{k}_by_N1.tsv"
     conda:
         "../envs/g2a.yaml"
     threads: THREADS["pseudolabel"]
@@ -36,24 +38,24 @@ rule train_baseline:
                                  | {str(s) for s in baselines_of(wc).sources(wc.method)[1]}),
         shards=lambda wc: [str(shard) for _, shard in baselines_of(wc).sources(wc.method)[0] if shard],
     output:
-        checkpoint="results/{dataset}/baselines/{method}.pt",
-        curve="results/{dataset}/baselines/{method}.curve.csv",
+        checkpoint="results/{dataset}/{replica}baselines/{upto}{method}.pt",
+        curve="results/{dataset}/{replica}baselines/{upto}{method}.curve.csv",
     wildcard_constraints:
         method="pseudo_labeling|classmix|oracle",
     params:
         config=CONFIG_FILE,
-        hyperparameters=lambda wc: {"train": baseline_settings_dict(config, wc.method),
+        hyperparameters=lambda wc: {"train": baseline_settings_dict(config, wc.method, replica_chain(wc).seed),
                                     "model": config.get("model", {})},
-        settings_json=lambda wc: json.dumps(baseline_settings_dict(config, wc.method)),
+        settings_json=lambda wc: json.dumps(baseline_settings_dict(config, wc.method, replica_chain(wc).seed)),
         labelled=lambda wc: " ".join(f"--labelled {s}" + (f"={x}" if x else "")
                                      for s, x in baselines_of(wc).sources(wc.method)[0]),
         unlabelled=lambda wc: " ".join(f"--unlabelled {s}" for s in baselines_of(wc).sources(wc.method)[1]),
         state=lambda wc: baselines_of(wc).state(wc.method),
         code=source_hash("train"),
     log:
-        "results/{dataset}/logs/baselines/train_{method}.log",
+        "results/{dataset}/logs/{replica}baselines/{upto}train_{method}.log",
     benchmark:
-        "results/{dataset}/benchmarks/baselines/train_{method}.tsv"
+        "results/{dataset}/benchmarks/{replica}baselines/{upto}train_{method}.tsv"
     conda:
         "../envs/g2a.yaml"
     threads: THREADS["train"]
@@ -70,20 +72,20 @@ rule eval_baseline:
     """Evaluate a baseline on every evaluation height and the test sequence."""
     input:
         checkpoint=lambda wc: baselines_of(wc).checkpoint(wc.method),
-        frames=lambda wc: [str(store) for _, _, store in chain_of(wc).eval_targets()],
+        frames=lambda wc: [str(store) for _, _, store in replica_chain(wc).eval_targets()],
     output:
-        "results/{dataset}/eval_{method}.csv",
+        "results/{dataset}/{replica}{bdir}eval_{method}.csv",
     wildcard_constraints:
         method="ground_only|pseudo_labeling|classmix|oracle",
     params:
         config=CONFIG_FILE,
-        targets=lambda wc: " ".join(f"--target {s}:{h}:{p}" for s, h, p in chain_of(wc).eval_targets()),
+        targets=lambda wc: " ".join(f"--target {s}:{h}:{p}" for s, h, p in replica_chain(wc).eval_targets()),
         options=config.get("eval", {}),
         code=source_hash("eval"),
     log:
-        "results/{dataset}/logs/baselines/eval_{method}.log",
+        "results/{dataset}/logs/{replica}{bdir}eval_{method}.log",
     benchmark:
-        "results/{dataset}/benchmarks/baselines/eval_{method}.tsv"
+        "results/{dataset}/benchmarks/{replica}{bdir}eval_{method}.tsv"
     conda:
         "../envs/g2a.yaml"
     threads: THREADS["eval"]

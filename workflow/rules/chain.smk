@@ -1,7 +1,8 @@
 # The progressive chain (Algorithm 1): for each height i, pseudolabel_i -> train_i -> eval_i.
 # Stage 1 is Ground-only N_1 (height 1's ground truth, no MixView), shared by every chain.
-# {chain} is "ours" (the method) or "ablations/<variant>" (config `ablations:`); the main chain's evals are
-# results/{dataset}/eval_N{i}.csv, an ablation's results/{dataset}/ablations/<variant>/eval_N{i}.csv.
+# {chain} is "ours" (the method), "ablations/<v>" (config `ablations:`), "variants/<v>" (config `variants:`),
+# optionally followed by "/seeds/<s>" ("seeds/<s>" alone: the method with train seed s). The main chain's
+# evals are results/{dataset}/eval_N{i}.csv, any other chain's results/{dataset}/<chain>/eval_N{i}.csv.
 
 
 for _i in range(1, MAX_STAGES + 1):
@@ -25,7 +26,8 @@ for _i in range(1, MAX_STAGES + 1):
                     f"--frames {input.refresh_frames} --height {chain_of(wc).height(i - 1).height} "
                     f"--out {output.refresh}" if output.refresh else ""
                 ),
-                options=config.get("pseudolabel", {}),
+                options=lambda wc: chain_of(wc).pseudolabel_options(config),
+                confidence=lambda wc: confidence_arg(chain_of(wc).pseudolabel_options(config)),
                 code=source_hash("pseudolabel"),
             log:
                 f"results/{{dataset}}/logs/{{chain}}/pseudolabel_{_i}.log",
@@ -40,7 +42,7 @@ for _i in range(1, MAX_STAGES + 1):
             shell:
                 "g2a pseudolabel --config {params.config} --checkpoint {input.checkpoint} "
                 "--frames {input.frames} --height {params.height} --out {output.nearest} {params.refresh} "
-                "--threads {threads} --no-progress > {log} 2>&1"
+                "{params.confidence} --threads {threads} --no-progress > {log} 2>&1"
 
     rule:
         name:

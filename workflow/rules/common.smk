@@ -5,8 +5,10 @@ from pathlib import Path
 from g2a.config import dataset_spec
 from g2a.workflow import (
     MAIN_CHAIN,
+    PAPER_SECTIONS,
     Baselines,
     Chain,
+    PaperPlan,
     baseline_settings_dict,
     freeze_config,
     source_hash,
@@ -69,12 +71,28 @@ def labelled_args(wildcards, input, i):
     return " ".join(f"--labelled {store}" + (f"={shard}" if shard else "") for store, shard in c.psi(i))
 
 
+def confidence_arg(options):
+    """The pseudo-label confidence threshold as a `g2a pseudolabel` option ('' when off)."""
+    value = options.get("confidence")
+    return "" if value is None else f"--confidence {value}"
+
+
+def replica_chain(wildcards):
+    """The chain of a baseline's seed folder ({replica}: '' or 'seeds/<s>/')."""
+    return chain_of(wildcards, wildcards.replica.rstrip("/") or "ours")
+
+
 def baselines_of(wildcards):
-    return Baselines(chain_of(wildcards))
+    """The Baselines of a job's seed folder and height folder ({upto}: '' or 'upto<i>/', {bdir}: with baselines/)."""
+    upto = wildcards.get("upto") or wildcards.get("bdir", "").removeprefix("baselines/")
+    try:
+        return Baselines.of_dirs(dataset_spec(config, wildcards.dataset), RESULTS, config, wildcards.replica, upto)
+    except G2AError as error:
+        raise ValueError(str(error)) from None
 
 
 def flight_height_index(wildcards):
     """Stage index k of the height a Pseudo-Labeling shard labels (2..n)."""
     k = int(wildcards.k)
-    chain_of(wildcards).height(k)
+    replica_chain(wildcards).height(k)
     return k

@@ -1,0 +1,182 @@
+"""The paper's tables (Sec. V) from evaluation CSVs: main table, generalisation, adaptability to the maximum
+height, progression, ablations and per-class IoU; each a list of rows, written as CSV and Markdown.
+
+RAI is the paper's (Appendix): (Acc1 - Acc2) / Acc2 against Ground-only. As in the paper's text ("a mean of
+0.599 ... 20.8 % improvement from Ground-only of 0.496"), the mean RAI compares the means over heights.
+With several seeds, each number is the mean over seeds and `*_seed_std` is its spread (population std).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from g2a.metrics import rai
+from g2a.report import read_eval_csv
+
+Row = dict[str, object]
+
+
+@dataclass(frozen=True)
+class Runs:
+    """One method's evaluations of its final model: one eval CSV per seed."""
+
+    name: str
+    csvs: tuple[Path, ...]
+
+
+@dataclass(frozen=True)
+class Scores:
+    """mIoU of one method per sequence and seed (seeds x sequences), and the sequences' heights."""
+
+    sequences: tuple[str, ...]
+    heights: tuple[float, ...]  # NaN for the random-height test sequence
+    miou: np.ndarray  # (seeds, sequences)
+
+    @property
+    def flight(self) -> list[int]:
+        """Columns of the fixed-height sequences."""
+        return [k for k, h in enumerate(self.heights) if not math.isnan(h)]
+
+    @property
+    def test(self) -> list[int]:
+        return [k for k, h in enumerate(self.heights) if math.isnan(h)]
+
+    def mean_over(self, columns: Sequence[int]) -> np.ndarray:
+        """Per seed: the mean mIoU over these sequences."""
+        return self.miou[:, list(columns)].mean(axis=1)
+
+
+def read_scores(csvs: Sequence[Path]) -> Scores:
+    """mIoU per sequence of every seed's eval CSV (the seeds must cover the same sequences)."""
+    per_seed = []
+    for path in csvs:
+        rows = read_eval_csv(path)
+        per_seed.append({r["sequence"]: (float(r["height"] or "nan"), float(r["miou"])) for r in rows})
+    first = per_seed[0]
+    for path, other in zip(csvs[1:], per_seed[1:], strict=True):
+        if set(other) != set(first):
+            raise ValueError(f"{path} evaluates {sorted(other)}, but {csvs[0]} evaluates {sorted(first)}")
+    sequences = tuple(sorted(first, key=lambda s: (math.isnan(first[s][0]), first[s][0], s)))
+    miou = np.array([[seed[s][1] for s in sequences] for seed in per_seed])
+    return Scores(sequences, tuple(first[s][0] for s in sequences), miou)
+
+
+def _safe_rai(value: float, reference: float) -> float:
+    return rai(value, reference) if reference > 0 else float("nan")
+
+
+def _r(value: float) -> float:
+    return round(float(value), 4)
+
+
+def main_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list[Row]:
+    """Paper Tables 3/4: mIoU per flight height, mean and std over heights, RAI of the mean and at the top."""
+    scores = {r.name: read_scores(r.csvs) for r in runs}
+    ref = scores[reference]
+    ref_flight = ref.miou[:, ref.flight].mean(axis=0)
+    table = []
+    for name, s in scores.items():
+        per_height = s.miou[:, s.flight].mean(axis=0)
+        row: Row = {"method": name, "seeds": s.miou.shape[0]}
+        row.update({f"{s.sequences[k]} ({s.heights[k]:g} m)": _r(v) for k, v in zip(s.flight, per_height,
+                                                                                      strict=True)})
+        means = s.mean_over(s.flight)
+        row["mean"] = _r(means.mean())
+        row["mean_seed_std"] = _r(means.std())
+        row["std_over_heights"] = _r(per_height.std())
+        row["rai_mean"] = _r(_safe_rai(per_height.mean(), ref_flight.mean()))
+        row["rai_top"] = _r(_safe_rai(per_height[-1], ref_flight[-1]))
+        table.append(row)
+    return table
+
+
+def generalisation_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list[Row]:
+    """Paper Table 5: every method on the test sequence (another area, random heights), with RAI."""
+    scores = {r.name: read_scores(r.csvs) for r in runs}
+    ref = scores[reference]
+    if not ref.test:
+        raise ValueError("the data set has no test sequence (datasets.<name>.test in the config)")
+    ref_test = ref.mean_over(ref.test).mean()
+    table = []
+    for name, s in scores.items():
+        test = s.mean_over(s.test)
+        table.append({"method": name, "seeds": len(test), "test_miou": _r(test.mean()),
+                      "test_seed_std": _r(test.std()), "rai": _r(_safe_rai(test.mean(), ref_test))})
+    return table
+
+
+def gap_closed(table: Sequence[Row], method: str, reference: str = "Ground-only", oracle: str = "Oracle") -> float:
+    """Share of the reference-to-Oracle gap in mean mIoU that `method` closes."""
+    means = {str(r["method"]): float(r["mean"]) for r in table}  # type: ignore[arg-type]
+    gap = means[oracle] - means[reference]
+    return _r((means[method] - means[reference]) / gap) if gap > 0 else float("nan")
+
+
+def adaptability_table(curves: Mapping[str, Mapping[float, Path]]) -> list[Row]:
+    """Paper Fig. 8: for each maximum height h_i, each method's mean mIoU over the flight heights 2..h_i.
+
+    `curves[method][h_i]` is the eval CSV of that method's model trained up to h_i (Ground-only: the same
+    N_1 for every h_i); each CSV is averaged over its fixed heights not above h_i.
+    """
+    max_heights = sorted({h for per in curves.values() for h in per})
+    table = []
+    for top in max_heights:
+        row: Row = {"max_height": top}
+        for method, per in curves.items():
+            if top not in per:
+                continue
+            s = read_scores([per[top]])
+            columns = [k for k in s.flight if s.heights[k] <= top]
+            row[method] = _r(s.mean_over(columns)[0])
+        table.append(row)
+    return table
+
+
+def progression_table(stages: Mapping[int, Path]) -> list[Row]:
+    """Paper Fig. 9: mIoU of N_i on every flight height (and the test sequence), a row per stage."""
+    table = []
+    for i in sorted(stages):
+        s = read_scores([stages[i]])
+        row: Row = {"model": f"N{i}"}
+        row.update({s.sequences[k]: _r(s.miou[0, k]) for k in range(len(s.sequences))})
+        row["mean"] = _r(s.mean_over(s.flight)[0])
+        table.append(row)
+    return table
+
+
+def ablation_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list[Row]:
+    """Paper Fig. 10: mean mIoU over the flight heights and on the test sequence of each variant."""
+    scores = {r.name: read_scores(r.csvs) for r in runs}
+    ref = scores[reference]
+    ref_mean = ref.mean_over(ref.flight).mean()
+    table = []
+    for name, s in scores.items():
+        row: Row = {"variant": name, "seeds": s.miou.shape[0], "mean": _r(s.mean_over(s.flight).mean())}
+        if s.test:
+            row["test"] = _r(s.mean_over(s.test).mean())
+        row["rai_mean"] = _r(_safe_rai(float(row["mean"]), ref_mean))  # type: ignore[arg-type]
+        table.append(row)
+    return table
+
+
+def per_class_table(evals: Mapping[str, Path], class_shares: Mapping[str, float]) -> list[Row]:
+    """Paper Tables 8/9: IoU of each class, averaged over the flight heights, with its pixel share."""
+    means: dict[str, dict[str, float]] = {}
+    for name, path in evals.items():
+        rows = [r for r in read_eval_csv(path) if r["height"] and not math.isnan(float(r["height"]))]
+        classes = [key.removeprefix("iou_") for key in rows[0] if key.startswith("iou_")]
+        means[name] = {c: float(np.nanmean([float(r[f"iou_{c}"] or "nan") for r in rows])) for c in classes}
+    names = list(means)
+    table = []
+    for c in means[names[0]]:
+        row: Row = {"class": c, "share": _r(class_shares.get(c, float("nan")))}
+        row.update({n: _r(means[n][c]) for n in names})
+        if len(names) == 2:
+            row["rai"] = _r(_safe_rai(means[names[1]][c], means[names[0]][c]))
+        table.append(row)
+    return table

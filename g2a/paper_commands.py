@@ -1,0 +1,184 @@
+"""`g2a paper KIND`: one table or figure of the paper's Sec. V from eval CSVs (and, for the qualitative
+figure, checkpoints and frame stores). Each writes a CSV and a Markdown table, and a PNG where it has one."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+from g2a.errors import G2AError
+
+AddConfig = Callable[[argparse.ArgumentParser], None]
+KINDS = ("main", "generalisation", "adaptability", "progression", "ablations", "per-class", "qualitative", "index")
+
+
+def _pairs(texts: list[str], what: str) -> list[tuple[str, str]]:
+    """'NAME=VALUE' arguments as (name, value), in the order given."""
+    pairs = []
+    for text in texts:
+        name, sep, value = text.partition("=")
+        if not sep or not name or not value:
+            raise G2AError(f"{what} {text!r} is not NAME=VALUE")
+        pairs.append((name, value))
+    return pairs
+
+
+def _runs(texts: list[str]):
+    from g2a.paper import Runs
+
+    return [Runs(name, tuple(Path(p) for p in value.split(","))) for name, value in _pairs(texts, "--run")]
+
+
+def register_paper(sub: argparse._SubParsersAction, add_config: AddConfig) -> None:
+    p = sub.add_parser("paper", help="one of the paper's tables or figures (Sec. V) from eval CSVs")
+    add_config(p)
+    p.add_argument("kind", choices=KINDS)
+    p.add_argument("--run", action="append", default=[], metavar="NAME=CSV[,CSV...]",
+                   help="a method's eval CSV of its final model, one per seed (main, generalisation, ablations)")
+    p.add_argument("--reference", default="Ground-only", help="the RAI's baseline among the runs")
+    p.add_argument("--curve", action="append", default=[], metavar="METHOD@HEIGHT=CSV",
+                   help="adaptability: the eval CSV of METHOD trained up to HEIGHT")
+    p.add_argument("--stage", action="append", default=[], metavar="I=CSV", help="progression: eval CSV of N_i")
+    p.add_argument("--eval", action="append", default=[], metavar="NAME=CSV", help="per-class: eval CSVs")
+    p.add_argument("--shares", help="per-class: the data set's inspect summary JSON (class pixel shares)")
+    p.add_argument("--model", action="append", default=[], metavar="NAME=CHECKPOINT", help="qualitative")
+    p.add_argument("--store", action="append", default=[], metavar="LABEL=STORE", help="qualitative")
+    p.add_argument("--dataset", help="qualitative: the config data set (its palette)")
+    p.add_argument("--frames", type=int, default=1, help="qualitative: frames per store (default: %(default)s)")
+    p.add_argument("--section", action="append", default=[], metavar="TITLE=FILE",
+                   help="index: a Markdown table or PNG of the index, in order")
+    p.add_argument("--threads", type=int, default=1, help="qualitative: torch CPU threads")
+    p.add_argument("--device", help="qualitative: auto, cpu or cuda (default: the config's device)")
+    p.add_argument("--csv", help="table to write")
+    p.add_argument("--markdown", help="Markdown table to write")
+    p.add_argument("--plot", help="PNG to write")
+    p.set_defaults(func=run_paper)
+
+
+def run_paper(args: argparse.Namespace) -> int:
+    from g2a.io import atomic_path
+    from g2a.report import markdown_table, write_table
+
+    if args.kind == "qualitative":
+        return _qualitative(args)
+    if args.kind == "index":
+        return _index(args)
+    table, plot = _TABLES[args.kind](args)
+    if args.csv:
+        write_table(Path(args.csv), table)
+    text = markdown_table(table)
+    if args.markdown:
+        with atomic_path(args.markdown) as tmp:
+            tmp.write_text(text)
+    if args.plot:
+        if plot is None:
+            raise G2AError(f"`g2a paper {args.kind}` makes no figure: leave out --plot")
+        plot(Path(args.plot))
+    print(text, end="")
+    return 0
+
+
+def _main(args: argparse.Namespace):
+    from g2a.figures import plot_runs_vs_height
+    from g2a.paper import gap_closed, main_table
+
+    runs = _runs(args.run)
+    table = main_table(runs, args.reference)
+    if any(r["method"] == "Oracle" for r in table):
+        for row in table:
+            row["oracle_gap_closed"] = gap_closed(table, str(row["method"]), args.reference)
+    return table, lambda out: plot_runs_vs_height(runs, out)
+
+
+def _generalisation(args: argparse.Namespace):
+    from g2a.paper import generalisation_table
+
+    return generalisation_table(_runs(args.run), args.reference), None
+
+
+def _ablations(args: argparse.Namespace):
+    from g2a.figures import plot_runs_vs_height
+    from g2a.paper import ablation_table
+
+    runs = _runs(args.run)
+    return ablation_table(runs, args.reference), lambda out: plot_runs_vs_height(runs, out, "ablations")
+
+
+def _adaptability(args: argparse.Namespace):
+    from g2a.figures import plot_adaptability
+    from g2a.paper import adaptability_table
+
+    curves: dict[str, dict[float, Path]] = {}
+    for key, path in _pairs(args.curve, "--curve"):
+        method, sep, height = key.rpartition("@")
+        if not sep:
+            raise G2AError(f"--curve {key!r} is not METHOD@HEIGHT=CSV")
+        curves.setdefault(method, {})[float(height)] = Path(path)
+    table = adaptability_table(curves)
+    return table, lambda out: plot_adaptability(table, out)
+
+
+def _progression(args: argparse.Namespace):
+    from g2a.figures import plot_progression
+    from g2a.paper import progression_table, read_scores
+
+    stages = {int(i): Path(p) for i, p in _pairs(args.stage, "--stage")}
+    table = progression_table(stages)
+    scores = read_scores([stages[max(stages)]])
+    heights = dict(zip(scores.sequences, scores.heights, strict=True))
+    return table, lambda out: plot_progression(table, heights, out)
+
+
+def _per_class(args: argparse.Namespace):
+    from g2a.paper import per_class_table
+
+    if not args.shares:
+        raise G2AError("per-class needs --shares (results/<dataset>/inspect/summary.json)")
+    shares = json.loads(Path(args.shares).read_text()).get("class_shares", {})
+    evals = {name: Path(p) for name, p in _pairs(args.eval, "--eval")}
+    return per_class_table(evals, shares), None
+
+
+def _qualitative(args: argparse.Namespace) -> int:
+    from g2a.config import dataset_spec, load_config
+    from g2a.figures import qualitative_figure
+
+    if not args.plot or not args.dataset:
+        raise G2AError("qualitative needs --dataset and --plot")
+    from g2a.device import resolve_device, set_threads
+
+    config = load_config(args.config)
+    spec = dataset_spec(config, args.dataset)
+    set_threads(args.threads)
+    device = resolve_device(args.device or config.get("device", "auto"))
+    models = {name: Path(p) for name, p in _pairs(args.model, "--model")}
+    stores = [(label, Path(p)) for label, p in _pairs(args.store, "--store")]
+    qualitative_figure(models, stores, spec.palette, spec.ignore_index, Path(args.plot), args.frames, device)
+    print(f"wrote {args.plot}")
+    return 0
+
+
+def _index(args: argparse.Namespace) -> int:
+    """One Markdown page: each section's table inline, each figure as an image beside the page."""
+    from g2a.io import atomic_path
+
+    if not args.markdown:
+        raise G2AError("index needs --markdown (the page to write)")
+    out = Path(args.markdown)
+    parts = ["# The paper's tables and figures", ""]
+    for title, file in _pairs(args.section, "--section"):
+        path = Path(file)
+        if not path.is_file():
+            raise G2AError(f"section {title!r}: {path} not found", fix="build it first (snakemake makes it)")
+        body = f"![{title}]({path.name})" if path.suffix == ".png" else path.read_text().rstrip()
+        parts += [f"## {title}", "", body, ""]
+    with atomic_path(out) as tmp:
+        tmp.write_text("\n".join(parts))
+    print(f"wrote {out}")
+    return 0
+
+
+_TABLES = {"main": _main, "generalisation": _generalisation, "ablations": _ablations,
+           "adaptability": _adaptability, "progression": _progression, "per-class": _per_class}

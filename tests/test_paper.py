@@ -1,0 +1,206 @@
+"""The paper's tables (g2a.paper) on hand-made eval CSVs, and which files the paper target reads."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fixtures import fixture_config
+
+from g2a.config import dataset_spec
+from g2a.errors import ConfigError
+from g2a.paper import (
+    Runs,
+    ablation_table,
+    adaptability_table,
+    gap_closed,
+    generalisation_table,
+    main_table,
+    per_class_table,
+    progression_table,
+)
+from g2a.paper_commands import run_paper
+from g2a.workflow import Baselines, Chain, PaperPlan
+
+CLASSES = ("Road", "Car")
+
+
+def write_eval(path: Path, miou: dict[float, float], test: float | None = None,
+               iou: dict[str, list[float]] | None = None) -> Path:
+    """An eval CSV as `g2a eval` writes it: provenance line, a row per sequence (uavHH, test)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    lines = ['# g2a provenance: {"kind": "eval"}',
+             "model,sequence,height,frames,miou,pixel_accuracy," + ",".join(f"iou_{c}" for c in CLASSES)]
+    rows = [(f"uav{int(h):02d}", f"{h:.1f}", m) for h, m in miou.items()]
+    if test is not None:
+        rows.append(("test", "", test))
+    for k, (sequence, height, m) in enumerate(rows):
+        per_class = [iou[c][k] if iou else m for c in CLASSES]
+        cells = ["" if math.isnan(v) else f"{v:.6f}" for v in per_class]
+        lines.append(f"N,{sequence},{height},4,{m:.6f},0.9," + ",".join(cells))
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_main_table_is_the_mean_over_seeds_with_the_papers_rai(tmp_path: Path) -> None:
+    go = write_eval(tmp_path / "go.csv", {2: 0.5, 3: 0.4})
+    ours = [write_eval(tmp_path / f"ours{s}.csv", {2: 0.5 + d, 3: 0.6 + d}) for s, d in enumerate((0.0, 0.1))]
+    table = main_table([Runs("Ground-only", (go,)), Runs("Ours", tuple(ours))])
+    row = table[1]
+    assert row["seeds"] == 2
+    assert row["uav02 (2 m)"] == pytest.approx(0.55) and row["uav03 (3 m)"] == pytest.approx(0.65)
+    assert row["mean"] == pytest.approx(0.6)
+    assert row["mean_seed_std"] == pytest.approx(0.05)  # seed means 0.55 and 0.65
+    assert row["std_over_heights"] == pytest.approx(0.05)
+    # RAI of the means (the paper's Appendix and its "0.599 vs 0.496 -> 20.8 %"), not the mean of RAIs
+    assert row["rai_mean"] == pytest.approx(0.6 / 0.45 - 1, abs=1e-4)
+    assert row["rai_top"] == pytest.approx(0.65 / 0.4 - 1, abs=1e-4)
+    assert table[0]["rai_mean"] == 0.0
+
+
+def test_seeds_must_evaluate_the_same_sequences(tmp_path: Path) -> None:
+    a = write_eval(tmp_path / "a.csv", {2: 0.5, 3: 0.4})
+    b = write_eval(tmp_path / "b.csv", {2: 0.5})
+    with pytest.raises(ValueError, match="b.csv evaluates"):
+        main_table([Runs("Ground-only", (a, b))])
+
+
+def test_generalisation_uses_the_test_sequence_only(tmp_path: Path) -> None:
+    go = write_eval(tmp_path / "go.csv", {2: 0.9}, test=0.2)
+    ours = write_eval(tmp_path / "ours.csv", {2: 0.1}, test=0.3)
+    table = generalisation_table([Runs("Ground-only", (go,)), Runs("Ours", (ours,))])
+    assert table[1]["test_miou"] == pytest.approx(0.3)
+    assert table[1]["rai"] == pytest.approx(0.5)
+    with pytest.raises(ValueError, match="no test sequence"):
+        generalisation_table([Runs("Ground-only", (write_eval(tmp_path / "x.csv", {2: 0.5}),))])
+
+
+def test_gap_closed_is_the_share_of_the_oracle_gap(tmp_path: Path) -> None:
+    table = [{"method": "Ground-only", "mean": 0.4}, {"method": "Ours", "mean": 0.5}, {"method": "Oracle",
+                                                                                     "mean": 0.8}]
+    assert gap_closed(table, "Ours") == pytest.approx(0.25)
+    assert gap_closed(table, "Oracle") == pytest.approx(1.0)
+
+
+def test_adaptability_averages_heights_up_to_the_maximum(tmp_path: Path) -> None:
+    go = write_eval(tmp_path / "go.csv", {2: 0.6, 3: 0.4, 4: 0.2})
+    n3 = write_eval(tmp_path / "n3.csv", {2: 0.7, 3: 0.5, 4: 0.0})
+    n4 = write_eval(tmp_path / "n4.csv", {2: 0.7, 3: 0.6, 4: 0.5})
+    table = adaptability_table({"Ground-only": {3.0: go, 4.0: go}, "Ours": {3.0: n3, 4.0: n4}})
+    assert [r["max_height"] for r in table] == [3.0, 4.0]
+    assert table[0]["Ground-only"] == pytest.approx(0.5) and table[0]["Ours"] == pytest.approx(0.6)
+    assert table[1]["Ground-only"] == pytest.approx(0.4) and table[1]["Ours"] == pytest.approx(0.6)
+
+
+def test_progression_and_ablations(tmp_path: Path) -> None:
+    n1 = write_eval(tmp_path / "n1.csv", {2: 0.5, 3: 0.3}, test=0.2)
+    n2 = write_eval(tmp_path / "n2.csv", {2: 0.6, 3: 0.4}, test=0.3)
+    table = progression_table({2: n2, 1: n1})
+    assert [r["model"] for r in table] == ["N1", "N2"]
+    assert table[1]["uav03"] == pytest.approx(0.4) and table[1]["test"] == pytest.approx(0.3)
+    assert table[1]["mean"] == pytest.approx(0.5)
+    ablations = ablation_table([Runs("Ground-only", (n1,)), Runs("no_mixview", (n2,))])
+    assert ablations[1]["mean"] == pytest.approx(0.5) and ablations[1]["rai_mean"] == pytest.approx(0.25)
+
+
+def test_per_class_iou_is_averaged_over_flight_heights_skipping_empty_classes(tmp_path: Path) -> None:
+    go = write_eval(tmp_path / "go.csv", {2: 0.5, 3: 0.5}, test=0.1,
+                    iou={"Road": [0.8, 0.6, 0.0], "Car": [0.2, float("nan"), 0.0]})
+    ours = write_eval(tmp_path / "ours.csv", {2: 0.5, 3: 0.5}, test=0.1,
+                      iou={"Road": [0.9, 0.9, 0.0], "Car": [0.3, 0.5, 0.0]})
+    table = per_class_table({"Ground-only": go, "Ours": ours}, {"Road": 0.7, "Car": 0.3})
+    road, car = table
+    assert road["share"] == 0.7 and road["Ground-only"] == pytest.approx(0.7) and road["Ours"] == pytest.approx(0.9)
+    assert car["Ground-only"] == pytest.approx(0.2)  # NaN (no pixels) is left out; the test row too
+    assert car["rai"] == pytest.approx(1.0)
+
+
+def test_cli_writes_csv_markdown_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import argparse
+
+    from g2a.cli import build_parser
+
+    go = write_eval(tmp_path / "go.csv", {2: 0.5, 3: 0.4}, test=0.3)
+    ours = write_eval(tmp_path / "ours.csv", {2: 0.55, 3: 0.5}, test=0.35)
+    oracle = write_eval(tmp_path / "oracle.csv", {2: 0.7, 3: 0.7}, test=0.6)
+    args: argparse.Namespace = build_parser().parse_args(
+        ["paper", "main", "--run", f"Ground-only={go}", "--run", f"Ours={ours},{ours}", "--run",
+         f"Oracle={oracle}", "--csv", str(tmp_path / "t.csv"), "--markdown", str(tmp_path / "t.md"),
+         "--plot", str(tmp_path / "t.png")])
+    assert run_paper(args) == 0
+    md = (tmp_path / "t.md").read_text().splitlines()
+    assert md[0].startswith("| method | seeds |") and "oracle_gap_closed" in md[0]
+    assert len(md) == 5 and "| Ours | 2 |" in md[3]
+    assert (tmp_path / "t.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "Ours" in capsys.readouterr().out
+
+
+# --- which files the paper target reads --------------------------------------------------------------
+@pytest.fixture
+def plan(tmp_path: Path) -> PaperPlan:
+    config = fixture_config(tmp_path, "airsim", heights=(1, 2, 3, 4))
+    config.update({"train": {"seed": 0}, "paper": {"seeds": [0, 3]},
+                   "variants": {"confident": {"pseudolabel": {"confidence": 0.9}}},
+                   "ablations": {"interval_2": {"interval": 2}}})
+    return PaperPlan(dataset_spec(config, "fixture"), Path("results"), config)
+
+
+R = Path("results/fixture")
+
+
+def test_main_rows_cover_every_method_and_seed(plan: PaperPlan) -> None:
+    runs = dict(plan.main_runs())
+    assert list(runs) == ["Ground-only", "Pseudo-Labeling", "ClassMix", "Ours", "Ours + confident", "Oracle"]
+    assert runs["Ours"] == [R / "eval_N4.csv", R / "seeds/3/eval_N4.csv"]
+    assert runs["Ground-only"] == [R / "eval_N1.csv", R / "seeds/3/eval_N1.csv"]
+    assert runs["Ours + confident"] == [R / "variants/confident/eval_N4.csv",
+                                        R / "variants/confident/seeds/3/eval_N4.csv"]
+    assert runs["Oracle"][1] == R / "seeds/3/eval_oracle.csv"
+
+
+def test_a_seed_chain_trains_its_own_ground_only_model(plan: PaperPlan) -> None:
+    seed = plan.chain("seeds/3")
+    assert seed.checkpoint(1) == R / "seeds/3/N1.pt" and seed.checkpoint(2) == R / "seeds/3/N2.pt"
+    assert seed.settings(plan.config, 1)["seed"] == 3 and seed.settings(plan.config, 3)["seed"] == 3
+    variant = plan.chain("variants/confident/seeds/3")
+    assert variant.checkpoint(1) == R / "seeds/3/N1.pt"  # shared by every chain of seed 3
+    assert variant.checkpoint(4) == R / "variants/confident/seeds/3/N4.pt"
+    assert variant.pseudolabel_options(plan.config)["confidence"] == 0.9
+    assert plan.chain().checkpoint(1) == R / "ours/N1.pt"
+    baselines = Baselines.of_dirs(plan.spec, Path("results"), plan.config, "seeds/3/", "")
+    assert baselines.checkpoint("oracle") == R / "seeds/3/baselines/oracle.pt"
+    assert baselines.checkpoint("ground_only") == R / "seeds/3/N1.pt"
+    assert baselines.eval_csv("classmix") == R / "seeds/3/eval_classmix.csv"
+
+
+def test_adaptability_trains_baselines_up_to_each_height(plan: PaperPlan) -> None:
+    curves = {(m, h): p for m, h, p in plan.adaptability_curves()}
+    assert curves[("Ours", 3.0)] == R / "eval_N3.csv"
+    assert curves[("ClassMix", 3.0)] == R / "baselines/upto3/eval_classmix.csv"
+    assert curves[("ClassMix", 4.0)] == R / "eval_classmix.csv"  # the top height: the main table's model
+    upto = Baselines(plan.chain(), 3)
+    labelled, unlabelled = upto.sources("pseudo_labeling")
+    assert [store.name for store, _ in labelled] == ["car00.h5", "uav02.h5", "uav03.h5"]
+    assert upto.checkpoint("pseudo_labeling") == R / "baselines/upto3/pseudo_labeling.pt"
+    assert [s.name for s in Baselines(plan.chain(), 3).sources("classmix")[1]] == ["uav02.h5", "uav03.h5"]
+
+
+def test_unknown_names_in_paper_options_are_config_errors(plan: PaperPlan) -> None:
+    bad = PaperPlan(plan.spec, plan.results, {**plan.config, "paper": {"variants": ["nope"]}})
+    with pytest.raises(ConfigError, match="paper.variants names nope"):
+        bad.main_runs()
+    with pytest.raises(ConfigError, match="unknown chain"):
+        Chain.from_config(plan.spec, plan.results, plan.config, "nonsense/x")
+    bad = PaperPlan(plan.spec, plan.results, {**plan.config, "paper": {"qualitative": {"heights": [7]}}})
+    with pytest.raises(ConfigError, match="not evaluation heights"):
+        bad.qualitative_stores()
+
+
+def test_qualitative_defaults_to_lowest_middle_and_top_height(plan: PaperPlan) -> None:
+    labels = [label for label, _ in plan.qualitative_stores()]
+    assert labels[0] == "2 m" and labels[-1] == "4 m" and len(labels) == 3
+    assert json.dumps([str(p) for p in plan.outputs()]).count("paper/") == len(plan.outputs())
+    assert np.all([p.parent == R / "paper" for p in plan.outputs()])
