@@ -380,8 +380,14 @@ class PaperPlan:
             chain = self.chain(f"variants/{variant}")
             runs.append((f"Ours + {variant}", [self.root / f"variants/{variant}" / f"{self.replica(seed)}"
                                                f"eval_N{chain.length}.csv" for seed in self.seeds]))
-        runs.append(("Oracle", self._per_seed("eval_oracle.csv")))
+        if self.has_oracle:
+            runs.append(("Oracle", self._per_seed("eval_oracle.csv")))
         return runs
+
+    @property
+    def has_oracle(self) -> bool:
+        """Whether every height's training frames are labelled (AIRs-Street's are not: no Oracle there)."""
+        return all(h.train.labelled for h in self.chain().heights[1:])
 
     def ablation_runs(self) -> list[tuple[str, list[Path]]]:
         """Rows of the ablation table: Ground-only, the method (interval 1 m) and each ablation's final model."""

@@ -161,6 +161,12 @@ def test_main_rows_cover_every_method_and_seed(plan: PaperPlan) -> None:
     assert runs["Oracle"][1] == R / "seeds/3/eval_oracle.csv"
 
 
+def test_no_oracle_row_without_labels_of_the_flight_heights(tmp_path: Path) -> None:
+    config = fixture_config(tmp_path, "airs")
+    plan = PaperPlan(dataset_spec(config, "fixture"), Path("results"), config)
+    assert not plan.has_oracle and "Oracle" not in dict(plan.main_runs())
+
+
 def test_a_seed_chain_trains_its_own_ground_only_model(plan: PaperPlan) -> None:
     seed = plan.chain("seeds/3")
     assert seed.checkpoint(1) == R / "seeds/3/N1.pt" and seed.checkpoint(2) == R / "seeds/3/N2.pt"
