@@ -42,5 +42,6 @@ variants:
   confident: {pseudolabel: {confidence: 0.5}}
 paper:
   seeds: [0, 1]
+  adaptability_stages: [2, 3, 4]
   ablations: [no_mixview, no_nearest_neighbour, interval_2]   # config.yaml's other ablations are merged in too
   qualitative: {frames: 1}
