@@ -79,7 +79,7 @@ def confidence_arg(options):
 
 def replica_chain(wildcards):
     """The chain of a baseline's seed folder ({replica}: '' or 'seeds/<s>/')."""
-    return chain_of(wildcards, wildcards.replica.rstrip("/") or "ours")
+    return chain_of(wildcards, Chain.name_of_eval_dir(wildcards.replica))
 
 
 def baselines_of(wildcards):
@@ -96,3 +96,19 @@ def flight_height_index(wildcards):
     k = int(wildcards.k)
     replica_chain(wildcards).height(k)
     return k
+
+
+def paper_plan(wildcards):
+    try:
+        return PaperPlan(dataset_spec(config, wildcards.dataset), RESULTS, config)
+    except G2AError as error:
+        raise ValueError(str(error)) from None
+
+
+def run_args(runs):
+    """`--run NAME=CSV,CSV` arguments of (name, paths) rows."""
+    return " ".join(f"--run '{name}={','.join(str(p) for p in paths)}'" for name, paths in runs)
+
+
+def run_inputs(runs):
+    return [str(p) for _, paths in runs for p in paths]

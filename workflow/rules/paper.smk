@@ -3,22 +3,6 @@
 # Which eval CSVs each reads: g2a.workflow.PaperPlan (config `paper:`, `variants:`, `ablations:`).
 
 
-def paper_plan(wildcards):
-    try:
-        return PaperPlan(dataset_spec(config, wildcards.dataset), RESULTS, config)
-    except G2AError as error:
-        raise ValueError(str(error)) from None
-
-
-def run_args(runs):
-    """`--run NAME=CSV,CSV` arguments of (name, paths) rows."""
-    return " ".join(f"--run '{name}={','.join(str(p) for p in paths)}'" for name, paths in runs)
-
-
-def run_inputs(runs):
-    return [str(p) for _, paths in runs for p in paths]
-
-
 rule paper_main_table:
     """Paper Tables 3/4: every method at every flight height, mean and std, RAI; seeds' mean and spread."""
     input:
