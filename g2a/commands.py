@@ -115,6 +115,8 @@ def register_train(sub: argparse._SubParsersAction, add_config: AddConfig) -> No
                    help="frames with ground truth (STORE) or pseudo-labels (STORE=SHARD); repeatable")
     p.add_argument("--unlabelled", action="append", default=[], metavar="STORE",
                    help="unlabelled frames for MixView / ClassMix; repeatable")
+    p.add_argument("--producer", action="append", default=[], metavar="SHARD=CHECKPOINT",
+                   help="the checkpoint that must have made a --labelled shard (refused otherwise); repeatable")
     p.add_argument("--init", help="checkpoint to start from (with train.init: warm)")
     p.add_argument("--settings", default="{}", help="JSON overrides of the train settings (applied last)")
     p.add_argument("--out", required=True, help="checkpoint to write")
@@ -126,8 +128,8 @@ def register_train(sub: argparse._SubParsersAction, add_config: AddConfig) -> No
 
 def run_train(args: argparse.Namespace) -> int:
     from g2a.config import load_config
-    from g2a.models import load_checkpoint
-    from g2a.train.inputs import LabelledSource, assemble
+    from g2a.models import check_compatible, load_checkpoint
+    from g2a.train.inputs import LabelledSource, assemble, parse_producers
     from g2a.train.settings import model_settings, stage_settings
     from g2a.train.stage import StageJob, train_stage
 
@@ -137,15 +139,18 @@ def run_train(args: argparse.Namespace) -> int:
         base.update(config.get("stages", {}).get(str(args.index), {}))
     settings = stage_settings(base, **json.loads(args.settings))
     device = _runtime(args, config)
-    assembled = assemble([LabelledSource.parse(s) for s in args.labelled], [Path(s) for s in args.unlabelled])
+    assembled = assemble([LabelledSource.parse(s) for s in args.labelled], [Path(s) for s in args.unlabelled],
+                         parse_producers(args.producer))
+    dataset = config["datasets"].get(assembled.dataset, {})
     init_state = None
     if args.init:
         from g2a.io import sha256_file
 
-        init_state, _ = load_checkpoint(Path(args.init))
+        init_state, init_provenance = load_checkpoint(Path(args.init))
+        check_compatible(init_provenance, num_classes=assembled.data.num_classes, dataset=assembled.dataset,
+                         classes=dataset.get("classes"), path=args.init)
         assembled.inputs[str(args.init)] = sha256_file(args.init)
     out = Path(args.out)
-    dataset = config["datasets"].get(assembled.dataset, {})
     job = StageJob(
         checkpoint=out,
         curve=Path(args.curve) if args.curve else out.with_suffix(".curve.csv"),

@@ -15,6 +15,9 @@ from g2a.errors import ConfigError
 
 SCHEMA_PATH = Path(__file__).resolve().parent / "schemas" / "config.schema.json"
 DEFAULT_CONFIG = Path("config/config.yaml")
+# encoders accepted without importing smp/timm (slow): the shipped configs' and the README's; any other
+# name is looked up in smp and timm (tests check that every name here is known to both checks)
+COMMON_ENCODERS = frozenset({"tu-mobilenetv3_small_100", "resnet18", "resnet34", "resnet50", "resnet101"})
 
 
 @functools.cache
@@ -32,9 +35,47 @@ def validate(config: dict[str, Any], source: str | Path = "config") -> dict[str,
         key = ".".join(str(p) for p in error.absolute_path) or "(top level)"
         raise ConfigError(f"invalid config key {key}: {error.message}", path=source,
                           fix="correct that key (the schema is g2a/schemas/config.schema.json)")
+    check_config(config, source)
     config.setdefault("results", "results")
     config.setdefault("device", "auto")
     return config
+
+
+def check_config(config: dict[str, Any], source: str | Path = "config") -> None:
+    """What the schema cannot say: ConfigError naming the key, before any stage runs.
+
+    Every data set must describe a valid chain (heights strictly increasing from the ground view, one
+    colour per class, ...), `default_datasets` must name configured data sets, and `model.encoder` must be
+    an encoder smp or timm knows (checked offline).
+    """
+    datasets = config.get("datasets", {})
+    for name, entry in datasets.items():
+        try:
+            dataset_from_config(name, entry)
+        except ConfigError as error:
+            raise ConfigError(error.message, path=source, fix=error.fix) from None
+    for k, name in enumerate(config.get("default_datasets", [])):
+        if name not in datasets:
+            raise ConfigError(
+                f"invalid config key default_datasets[{k}]: no data set {name!r} under `datasets:` "
+                f"(known: {', '.join(sorted(datasets))})", path=source,
+                fix="add the data set under `datasets:` or remove it from default_datasets",
+            )
+    encoder = (config.get("model") or {}).get("encoder")
+    if encoder is not None:
+        check_encoder(encoder, source)
+
+
+def check_encoder(encoder: str, source: str | Path = "config") -> None:
+    """ConfigError (key model.encoder) unless smp or timm has an encoder of this name; no network needed."""
+    if encoder in COMMON_ENCODERS:
+        return
+    from g2a.models.build import _check_encoder  # imports torch, smp and timm: only for uncommon names
+
+    try:
+        _check_encoder(encoder)
+    except ConfigError as error:
+        raise ConfigError(error.message, path=source, fix=error.fix) from None
 
 
 def load_config(path: str | Path = DEFAULT_CONFIG) -> dict[str, Any]:

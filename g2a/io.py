@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import contextlib
+import errno
 import hashlib
 import os
 import tempfile
@@ -11,12 +12,29 @@ from pathlib import Path
 
 import numpy as np
 
+from g2a.errors import G2AError
+
 _CHUNK = 1 << 20
+# write failures that mean "no room": the disk or quota is full, or the file size limit (ulimit -f) is reached
+_NO_SPACE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})
+_NO_SPACE_TEXTS = ("errno = 28", "errno = 122", "errno = 27", "no space left", "file too large", "quota exceeded")
+
+
+def is_no_space(error: BaseException) -> bool:
+    """True if `error` says the disk (or quota, or file size limit) is full; HDF5 reports errno in its text."""
+    if isinstance(error, OSError) and error.errno in _NO_SPACE_ERRNOS:
+        return True
+    text = str(error).lower()
+    return isinstance(error, OSError | RuntimeError) and any(marker in text for marker in _NO_SPACE_TEXTS)
 
 
 @contextlib.contextmanager
 def atomic_path(final: str | Path) -> Iterator[Path]:
-    """Yield a temporary path beside `final`; on success fsync and rename it to `final`, else delete it."""
+    """Yield a temporary path beside `final`; on success fsync and rename it to `final`, else delete it.
+
+    A write that fails for want of space becomes a G2AError naming `final`; whatever was at `final` before
+    is left as it was.
+    """
     final = Path(final)
     final.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent)
@@ -27,8 +45,14 @@ def atomic_path(final: str | Path) -> Iterator[Path]:
         with open(tmp, "rb+") as handle:
             os.fsync(handle.fileno())
         os.replace(tmp, final)
-    except BaseException:
+    except BaseException as error:
         tmp.unlink(missing_ok=True)
+        if is_no_space(error):
+            raise G2AError(
+                f"could not write it: no space left on the device or file size limit reached "
+                f"({getattr(error, 'strerror', None) or type(error).__name__}); any previous version is untouched",
+                path=final, fix=f"free space in {final.parent} (or raise the quota or `ulimit -f`) and rerun",
+            ) from None
         raise
 
 

@@ -74,7 +74,14 @@ class Chain:
             raise ConfigError(f"no ablation {variant!r} in the config (known: {', '.join(sorted(ablations))})",
                               fix="add it under `ablations:` or pick a known one")
         entry = ablations[variant]
-        return cls(spec, results, name, int(entry.get("interval", 1)), bool(entry.get("nearest_neighbour", True)),
+        interval = int(entry.get("interval", 1))
+        if not 1 <= interval < len(spec.heights):
+            raise ConfigError(
+                f"invalid config key ablations.{variant}.interval: {interval} leaves data set {spec.name!r} "
+                f"({len(spec.heights)} heights) no chain from the ground view to a flight height",
+                fix=f"use an interval from 1 to {len(spec.heights) - 1} (h_1 and every interval-th height after it)",
+            )
+        return cls(spec, results, name, interval, bool(entry.get("nearest_neighbour", True)),
                    tuple(sorted(entry.get("train", {}).items())))
 
     @property
@@ -148,6 +155,13 @@ class Chain:
             sources.append((self.train_frames(i), self.shard(i, i - 1)))
         return sources
 
+    def producers(self, i: int) -> list[tuple[Path, Path]]:
+        """(label shard, the checkpoint that must have made it) for each shard of Ψ_i: X_k by N_j is N_j's."""
+        made_by = [(self.shard(k, k), self.checkpoint(k)) for k in range(2, i)]
+        if i >= 2 and self.nearest_neighbour:
+            made_by.append((self.shard(i, i - 1), self.checkpoint(i - 1)))
+        return made_by
+
     def pseudolabel_outputs(self, i: int) -> dict[str, Path]:
         """What `pseudolabel_i` writes with N_{i-1}: X_i (nearest neighbour) and the refreshed X_{i-1}."""
         outputs = {"nearest": self.shard(i, i - 1)}
@@ -213,6 +227,10 @@ class Baselines:
 
     def eval_csv(self, method: str) -> Path:
         return self.chain.root / f"eval_{method}.csv"
+
+    def producers(self, method: str) -> list[tuple[Path, Path]]:
+        """(label shard, the checkpoint that must have made it) of a baseline: N_1 made every shard."""
+        return [(shard, self.chain.checkpoint(1)) for _, shard in self.sources(method)[0] if shard]
 
     def sources(self, method: str) -> tuple[list[tuple[Path, Path | None]], list[Path]]:
         """(labelled sources, unlabelled stores) of a trained baseline."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,15 +27,22 @@ class LabelShard:
 
 
 def write_label_shard(path: Path, labels: np.ndarray, attrs: dict[str, Any]) -> Path:
-    """Write a shard atomically: (N, H, W) uint8, one gzip-1 chunk per frame, provenance attributes."""
+    """Write a shard atomically: (N, H, W) uint8, one gzip-1 chunk per frame, provenance attributes.
+
+    The HDF5 file is built in memory and then written with plain file I/O: a full disk is then an ordinary
+    OSError (HDF5 left with a failed flush crashes the interpreter at exit), and the labels are in memory anyway.
+    """
     labels = np.ascontiguousarray(labels, dtype=np.uint8)
-    with atomic_path(path) as tmp, h5py.File(tmp, "w") as handle:
+    image = io.BytesIO()
+    with h5py.File(image, "w") as handle:
         handle.create_dataset("labels", data=labels, chunks=(1, *labels.shape[1:]),
                               compression="gzip", compression_opts=1)
         for key, value in attrs.items():
             handle.attrs[key] = value if isinstance(value, str | int | float) else json.dumps(value)
         handle.attrs["g2a_kind"] = SHARD_KIND
         handle.attrs["content_sha256"] = sha256_arrays([labels])
+    with atomic_path(path) as tmp, open(tmp, "wb") as out:
+        out.write(image.getbuffer())
     return path
 
 

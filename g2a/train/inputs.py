@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from g2a.data.shard import check_shard_matches, read_label_shard
+from g2a.data.shard import LabelShard, check_shard_matches, read_label_shard
 from g2a.data.store import read_frame_store
-from g2a.errors import DataError, G2AError
+from g2a.errors import DataError, G2AError, StaleInputError
+from g2a.io import sha256_file
 from g2a.train.pools import LabelledPool, UnlabelledPool
 from g2a.train.stage import StageData
 
@@ -35,7 +37,33 @@ class AssembledData:
     dataset: str = ""
 
 
-def _labelled(source: LabelledSource, inputs: dict[str, str]) -> tuple[np.ndarray, np.ndarray, dict]:
+def parse_producers(texts: list[str]) -> dict[Path, Path]:
+    """'SHARD=CHECKPOINT' pairs: the checkpoint that must have made each label shard."""
+    producers = {}
+    for text in texts:
+        shard, _, checkpoint = text.partition("=")
+        if not shard or not checkpoint:
+            raise G2AError(f"--producer {text!r} is not SHARD=CHECKPOINT", fix="give the shard and its checkpoint")
+        producers[Path(shard)] = Path(checkpoint)
+    return producers
+
+
+def check_producer(shard: LabelShard, path: Path, checkpoint: Path) -> None:
+    """Refuse a shard that records another producer than `checkpoint` (a stale or foreign shard)."""
+    if not checkpoint.is_file():
+        raise G2AError("checkpoint not found", path=checkpoint, fix=f"run the stage that makes it before {path.name}")
+    recorded, actual = str(shard.attrs.get("producer_checkpoint_sha256")), sha256_file(checkpoint)
+    if recorded != actual:
+        raise StaleInputError(
+            f"label shard was made by checkpoint {recorded[:12]}…, not by {checkpoint} ({actual[:12]}…): "
+            "it is stale or from another chain",
+            path=path, fix=f"delete {path} and rerun the workflow (or `snakemake --forcerun` the pseudolabel job "
+                           f"that writes {path.name})",
+        )
+
+
+def _labelled(source: LabelledSource, inputs: dict[str, str],
+              producers: Mapping[Path, Path]) -> tuple[np.ndarray, np.ndarray, dict]:
     frames = read_frame_store(source.store)
     inputs[str(source.store)] = str(frames.attrs["content_sha256"])
     if source.shard is None:
@@ -45,18 +73,29 @@ def _labelled(source: LabelledSource, inputs: dict[str, str]) -> tuple[np.ndarra
         return frames.images, frames.labels, frames.attrs
     shard = read_label_shard(source.shard)
     check_shard_matches(shard, source.shard, frames.attrs)
+    if source.shard in producers:
+        check_producer(shard, source.shard, producers[source.shard])
     inputs[str(source.shard)] = str(shard.attrs["content_sha256"])
     return frames.images, shard.labels, frames.attrs
 
 
-def assemble(labelled: list[LabelledSource], unlabelled: list[Path]) -> AssembledData:
-    """Ψ (labelled pool) and U (unlabelled pool) of one stage, checking that every input agrees."""
+def assemble(labelled: list[LabelledSource], unlabelled: list[Path],
+             producers: Mapping[Path, Path] | None = None) -> AssembledData:
+    """Ψ (labelled pool) and U (unlabelled pool) of one stage, checking that every input agrees.
+
+    `producers` maps label shards to the checkpoints that must have made them (checked by hash).
+    """
     if not labelled:
         raise G2AError("a stage needs at least one labelled source", fix="pass --labelled STORE[=SHARD]")
+    producers = dict(producers or {})
+    unknown = sorted(str(shard) for shard in set(producers) - {source.shard for source in labelled})
+    if unknown:
+        raise G2AError(f"--producer names shard(s) that no --labelled source uses: {', '.join(unknown)}",
+                       fix="pair each --producer SHARD with a --labelled STORE=SHARD")
     inputs: dict[str, str] = {}
     parts, metas = [], []
     for source in labelled:
-        images, labels, attrs = _labelled(source, inputs)
+        images, labels, attrs = _labelled(source, inputs, producers)
         parts.append((images, labels))
         metas.append((source.store, attrs))
     unlabelled_parts = []

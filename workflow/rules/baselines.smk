@@ -35,6 +35,7 @@ rule train_baseline:
         frames=lambda wc: sorted({str(s) for s, _ in baselines_of(wc).sources(wc.method)[0]}
                                  | {str(s) for s in baselines_of(wc).sources(wc.method)[1]}),
         shards=lambda wc: [str(shard) for _, shard in baselines_of(wc).sources(wc.method)[0] if shard],
+        producers=lambda wc: sorted({str(ckpt) for _, ckpt in baselines_of(wc).producers(wc.method)}),
     output:
         checkpoint="results/{dataset}/baselines/{method}.pt",
         curve="results/{dataset}/baselines/{method}.curve.csv",
@@ -48,6 +49,7 @@ rule train_baseline:
         labelled=lambda wc: " ".join(f"--labelled {s}" + (f"={x}" if x else "")
                                      for s, x in baselines_of(wc).sources(wc.method)[0]),
         unlabelled=lambda wc: " ".join(f"--unlabelled {s}" for s in baselines_of(wc).sources(wc.method)[1]),
+        producers=lambda wc: producer_args(baselines_of(wc).producers(wc.method)),
         state=lambda wc: baselines_of(wc).state(wc.method),
         code=source_hash("train"),
     log:
@@ -61,7 +63,8 @@ rule train_baseline:
         mem_mb=8000,
         runtime=240,
     shell:
-        "g2a train --config {params.config} --stage {wildcards.method} {params.labelled} {params.unlabelled} "
+        "g2a train --config {params.config} --stage {wildcards.method} {params.labelled} {params.producers} "
+        "{params.unlabelled} "
         "--settings '{params.settings_json}' --out {output.checkpoint} --curve {output.curve} "
         "--state {params.state} --threads {threads} > {log} 2>&1"
 

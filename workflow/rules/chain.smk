@@ -49,6 +49,7 @@ for _i in range(1, MAX_STAGES + 1):
             frames=lambda wc, i=_i: sorted({str(store) for store, _ in chain_of(wc).psi(i)}),
             shards=lambda wc, i=_i: [str(shard) for _, shard in chain_of(wc).psi(i) if shard],
             init=lambda wc, i=_i: [str(chain_of(wc).checkpoint(i - 1))] if warm_start(wc, i) else [],
+            producers=lambda wc, i=_i: sorted({str(ckpt) for _, ckpt in chain_of(wc).producers(i)}),
         output:
             checkpoint=f"results/{{dataset}}/{{chain}}/N{_i}.pt",
             curve=f"results/{{dataset}}/{{chain}}/N{_i}.curve.csv",
@@ -59,6 +60,7 @@ for _i in range(1, MAX_STAGES + 1):
             settings_json=lambda wc, i=_i: json.dumps(chain_of(wc).settings(config, i)),
             labelled=lambda wc, input, i=_i: labelled_args(wc, input, i),
             unlabelled=lambda wc, i=_i: f"--unlabelled {chain_of(wc).train_frames(i)}" if i >= 2 else "",
+            producers=lambda wc, i=_i: producer_args(chain_of(wc).producers(i)),
             init=lambda wc, input: f"--init {input.init}" if input.init else "",
             state=lambda wc, i=_i: chain_of(wc).state(i),
             code=source_hash("train"),
@@ -73,7 +75,8 @@ for _i in range(1, MAX_STAGES + 1):
             mem_mb=8000,
             runtime=120,
         shell:
-            "g2a train --config {params.config} --stage {params.stage} {params.labelled} {params.unlabelled} {params.init} --settings '{params.settings_json}' "
+            "g2a train --config {params.config} --stage {params.stage} {params.labelled} {params.producers} "
+            "{params.unlabelled} {params.init} --settings '{params.settings_json}' "
             "--out {output.checkpoint} --curve {output.curve} --state {params.state} --threads {threads} "
             "> {log} 2>&1"
 

@@ -69,6 +69,11 @@ def labelled_args(wildcards, input, i):
     return " ".join(f"--labelled {store}" + (f"={shard}" if shard else "") for store, shard in c.psi(i))
 
 
+def producer_args(made_by):
+    """--producer SHARD=CHECKPOINT for each label shard: the trainer refuses a shard another checkpoint made."""
+    return " ".join(f"--producer {shard}={checkpoint}" for shard, checkpoint in made_by)
+
+
 def baselines_of(wildcards):
     return Baselines(chain_of(wildcards))
 
