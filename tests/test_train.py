@@ -113,6 +113,9 @@ def test_resumed_stage_equals_uninterrupted_bitwise(tmp_path: Path, monkeypatch:
     assert ref_meta == new_meta
     curve = crashed.curve.read_text().splitlines()
     assert curve[0].startswith("iteration,loss") and len(curve) == 2  # one row per 10 iterations, plus the last
+    untimed = [[line.rsplit(",", 1)[0] for line in job.curve.read_text().splitlines()] for job in (crashed,
+                                                                                              _job(tmp_path, "ref"))]
+    assert untimed[0] == untimed[1], "the resumed curve's losses equal the uninterrupted one's (images_per_s aside)"
 
 
 def test_state_of_other_settings_is_not_resumed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

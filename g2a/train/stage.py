@@ -68,6 +68,7 @@ class _Run:
     teacher: nn.Module | None
     iteration: int = 0
     curve: list[dict[str, float]] = field(default_factory=list)
+    window: list[tuple[float, float, float]] = field(default_factory=list)  # losses since the last curve row
 
 
 def run_key(settings: StageSettings, model: ModelSettings, provenance: dict[str, Any]) -> str:
@@ -120,7 +121,6 @@ def _new_run(data: StageData, settings: StageSettings, model_settings: ModelSett
 def _loop(run: _Run, data: StageData, settings: StageSettings, job: StageJob, key: str,
           device: torch.device) -> None:
     total = settings.iterations
-    window: list[tuple[float, float, float]] = []
     images_in_window, started = 0, time.perf_counter()
     bar = tqdm(total=total, initial=run.iteration, desc=job.checkpoint.stem, unit="it",
                disable=not job.progress, dynamic_ncols=True, mininterval=1.0)
@@ -131,15 +131,15 @@ def _loop(run: _Run, data: StageData, settings: StageSettings, job: StageJob, ke
             group["lr"] = lr
         weight = mixview_weight(t, total)
         loss, supervised, unlabelled, images = _step(run, data, settings, weight, t, device)
-        window.append((loss, supervised, unlabelled))
+        run.window.append((loss, supervised, unlabelled))
         images_in_window += images
         run.iteration += 1
         if run.iteration % LOG_EVERY == 0 or run.iteration == total:
             elapsed = max(time.perf_counter() - started, 1e-9)
-            row = _curve_row(run.iteration, window, weight, lr, images_in_window / elapsed)
+            row = _curve_row(run.iteration, run.window, weight, lr, images_in_window / elapsed)
             run.curve.append(row)
             bar.set_postfix(loss=f"{row['loss']:.3f}", img_s=f"{row['images_per_s']:.1f}")
-            window, images_in_window, started = [], 0, time.perf_counter()
+            run.window, images_in_window, started = [], 0, time.perf_counter()
         bar.update(1)
         if run.iteration % settings.checkpoint_every == 0 and run.iteration < total:
             save_state(job.state, key, run)

@@ -28,6 +28,7 @@ def save_state(path: Path, key: str, run: _Run) -> None:
         "labelled_sampler": run.labelled_sampler.state_dict(),
         "unlabelled_sampler": None if run.unlabelled_sampler is None else run.unlabelled_sampler.state_dict(),
         "curve": run.curve,
+        "window": run.window,  # the losses the next curve row averages: a resumed curve equals an uninterrupted one
     }
     with atomic_path(path) as tmp:
         torch.save(state, tmp)
@@ -58,4 +59,5 @@ def load_state(path: Path, key: str, run: _Run) -> bool:
         run.unlabelled_sampler.load_state_dict(state["unlabelled_sampler"])
     run.iteration = int(state["iteration"])
     run.curve = list(state["curve"])
+    run.window = [tuple(losses) for losses in state.get("window", [])]
     return True
