@@ -31,3 +31,14 @@ def airsim_spec(airsim_root: Path) -> DatasetSpec:
 @pytest.fixture
 def airs_spec(airs_root: Path) -> DatasetSpec:
     return dataset_spec(fixture_config(airs_root, "airs"), "fixture")
+
+
+def pytest_terminal_summary(terminalreporter) -> None:
+    """The fault campaign's counts (tests/test_faults.py), when it ran."""
+    import sys
+
+    counts = getattr(sys.modules.get("test_faults"), "COUNTS", None)
+    if counts and any(counts.values()):
+        terminalreporter.write_sep("-", "fault campaign (issue #6)")
+        for key, value in counts.items():
+            terminalreporter.write_line(f"{key:<26} {value}")

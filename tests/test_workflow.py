@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -12,22 +11,9 @@ from pathlib import Path
 
 import pytest
 import yaml
+from workflow_helpers import REPO, TARGET, copy_run, snakemake, write_config
 
-REPO = Path(__file__).resolve().parents[1]
-TARGET = "results/synth/eval_N4.csv"
 pytestmark = pytest.mark.slow
-
-
-def snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess[str]:
-    """Run snakemake on the repo's Snakefile in `workdir` with its test config (and the default profile)."""
-    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
-    command = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--profile",
-               str(REPO / "profiles" / "default"), *args, "--configfile", str(workdir / "test.yaml")]
-    result = subprocess.run(command, cwd=workdir, env=env, capture_output=True, text=True, timeout=900)
-    if check and result.returncode != 0:
-        raise AssertionError(f"snakemake failed ({result.returncode}):\n{result.stdout[-4000:]}\n"
-                             f"{result.stderr[-4000:]}")
-    return result
 
 
 def planned_jobs(workdir: Path, *targets: str) -> dict[str, int]:
@@ -45,24 +31,12 @@ def planned_jobs(workdir: Path, *targets: str) -> dict[str, int]:
     return jobs
 
 
-def write_config(workdir: Path, **changes: object) -> None:
-    config = yaml.safe_load((REPO / "config" / "test.yaml").read_text())
-    config.update(changes)
-    (workdir / "test.yaml").write_text(yaml.safe_dump(config))
-
-
 @pytest.fixture(scope="module")
 def finished_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A workdir where the whole 4-height chain has run once."""
     workdir = tmp_path_factory.mktemp("workflow")
     write_config(workdir)
     snakemake(workdir, TARGET)
-    return workdir
-
-
-def copy_run(finished: Path, tmp_path: Path) -> Path:
-    workdir = tmp_path / "run"
-    shutil.copytree(finished, workdir, symlinks=True)  # copy2 keeps mtimes, so nothing looks outdated
     return workdir
 
 

@@ -1,0 +1,569 @@
+"""Fault and bad-input campaign (issue #6): every fault is detected clearly, and no output is lost or half-written.
+
+- kills: SIGKILL of a `train_k` job, a `pseudolabel_k` job or the whole workflow at seeded random moments;
+  after `--unlock` and a rerun every output equals an uninterrupted run's (checkpoints bitwise);
+- stale and foreign inputs: a shard another checkpoint made, a frame store rebuilt from other images, a
+  checkpoint of another class count;
+- bad configs, rejected before any job starts with the key named;
+- a full disk (a file size limit, and a small tmpfs where mounting is allowed) while writing a shard;
+- checkpoints that are pickles with code in them.
+The campaign's counts are printed at the end of the session (see conftest.py) and written to
+<basetemp>/fault_campaign.json. G2A_FAULT_SEED and G2A_FAULT_KILLS change the seed and the kill points.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import pickle
+import random
+import resource
+import shlex
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import torch
+from fixtures import fixture_config, make_airsim_fixture, write_config
+from PIL import Image
+from workflow_helpers import base_config, snakemake, snakemake_command, snakemake_env
+from workflow_helpers import write_config as write_workflow_config
+
+from g2a.cli import main
+from g2a.config import COMMON_ENCODERS, check_encoder, load_config
+from g2a.data.shard import read_label_shard
+from g2a.errors import ConfigError, G2AError
+from g2a.models import build_model, checkpoint_provenance, load_checkpoint, save_checkpoint
+
+COUNTS = {"kill points": 0, "kill points survived": 0, "bad inputs tried": 0, "bad inputs refused": 0,
+          "outputs lost": 0, "final-name files sampled": 0, "half-written files seen": 0}
+
+
+@pytest.fixture(scope="module", autouse=True)
+def campaign_counts(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, int]]:
+    """The campaign's counts, written to <basetemp>/fault_campaign.json when the module is done."""
+    yield COUNTS
+    (tmp_path_factory.getbasetemp() / "fault_campaign.json").write_text(json.dumps(COUNTS, indent=2))
+
+
+def refused(status: int, err: str, *needles: str) -> None:
+    """Count a bad input and assert g2a refused it (exit status 2) with a one-line message naming `needles`."""
+    COUNTS["bad inputs tried"] += 1
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert status == 2, err
+    assert len(lines) == 1 and "Traceback" not in err, err
+    for needle in needles:
+        assert needle in lines[0], (needle, lines[0])
+    COUNTS["bad inputs refused"] += 1
+
+
+class Payload:
+    """Unpickling this runs a shell command that creates `marker`."""
+
+    def __init__(self, marker: Path) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        return (os.system, (f"touch {shlex.quote(str(self.marker))}",))
+
+
+# --- a tiny data set prepared once, a ground model and a checkpoint of another class count -----------
+TRAIN_ONE = json.dumps({"unlabelled_loss": "none", "iterations": 1})
+
+
+class Tiny:
+    def __init__(self, root: Path) -> None:
+        self.root = root
+        self.frames = root / "frames"
+        self.config = root / "config.yaml"
+        self.n1 = root / "N1.pt"
+        self.n1_other = root / "N1_seed1.pt"
+        self.foreign = root / "N1_13_classes.pt"
+        self.shard = root / "X2_by_N1.h5"
+
+    def common(self) -> list[str]:
+        return ["--config", str(self.config), "--threads", "1", "--no-progress"]
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory: pytest.TempPathFactory) -> Tiny:
+    t = Tiny(tmp_path_factory.mktemp("tiny"))
+    data = make_airsim_fixture(t.root / "airsim", heights=(1, 2, 3), frames=4, size=(24, 40))
+    config = fixture_config(data, "airsim", resolution=(24, 40), results=t.root / "results")
+    config.update(device="cpu", train={"iterations": 1, "batch_labelled": 2, "batch_unlabelled": 2})
+    write_config(t.config, config)
+    assert main(["prepare", "--config", str(t.config), "--dataset", "fixture", "--out", str(t.frames)]) == 0
+    assert main(["train", *t.common(), "--stage", "N1", "--labelled", str(t.frames / "car00.h5"),
+                 "--settings", TRAIN_ONE, "--out", str(t.n1)]) == 0
+    assert main(["pseudolabel", *t.common(), "--checkpoint", str(t.n1), "--frames", str(t.frames / "uav02.h5"),
+                 "--height", "2", "--out", str(t.shard)]) == 0
+    state, provenance = load_checkpoint(t.n1)
+    save_checkpoint(t.n1_other, state, {**provenance, "seed": 1})  # a valid checkpoint, other bytes
+    classes = [f"c{k}" for k in range(13)]
+    foreign = checkpoint_provenance(config={"model": {}}, inputs={}, seed=0, num_classes=13, classes=classes,
+                                    dataset="fixture")
+    save_checkpoint(t.foreign, build_model(13).state_dict(), foreign)
+    return t
+
+
+def run_cli(capsys: pytest.CaptureFixture[str], *args: str) -> tuple[int, str]:
+    capsys.readouterr()
+    status = main(list(args))
+    return status, capsys.readouterr().err
+
+
+# --- stale and foreign inputs --------------------------------------------------------------------------
+def test_shard_made_by_another_checkpoint_is_refused(tiny: Tiny, tmp_path: Path, capsys) -> None:
+    ground, uav02 = tiny.frames / "car00.h5", tiny.frames / "uav02.h5"
+    args = [*tiny.common(), "--stage", "N2", "--labelled", str(ground), "--labelled", f"{uav02}={tiny.shard}",
+            "--settings", TRAIN_ONE]
+    out = tmp_path / "N2.pt"
+    status, err = run_cli(capsys, "train", *args, "--producer", f"{tiny.shard}={tiny.n1_other}", "--out", str(out))
+    refused(status, err, str(tiny.shard), "was made by checkpoint", str(tiny.n1_other), "Fix: delete")
+    assert not out.exists()
+    # the same shard with the checkpoint that made it trains (the check is not refusing everything)
+    assert main(["train", *args, "--producer", f"{tiny.shard}={tiny.n1}", "--out", str(out)]) == 0
+    assert load_checkpoint(out)[1]["stage"] == "N2"
+
+
+def test_frame_store_rebuilt_from_other_images_is_refused(tiny: Tiny, tmp_path: Path, capsys) -> None:
+    data = tmp_path / "airsim"
+    shutil.copytree(tiny.root / "airsim", data)
+    image = data / "uav02" / "images" / "000001.png"
+    pixels = np.asarray(Image.open(image)).copy()
+    pixels[:8] = 255 - pixels[:8]
+    Image.fromarray(pixels).save(image)  # one image of height 2 changed, then its store is rebuilt
+    config = fixture_config(data, "airsim", resolution=(24, 40), results=tmp_path / "results")
+    config["device"] = "cpu"
+    write_config(tmp_path / "config.yaml", config)
+    frames = tmp_path / "frames"
+    assert main(["prepare", "--config", str(tmp_path / "config.yaml"), "--dataset", "fixture", "--list", "uav02",
+                 "--out", str(frames)]) == 0
+    out = tmp_path / "N2.pt"
+    status, err = run_cli(capsys, "train", *tiny.common(), "--stage", "N2", "--labelled",
+                          str(tiny.frames / "car00.h5"), "--labelled", f"{frames / 'uav02.h5'}={tiny.shard}",
+                          "--producer", f"{tiny.shard}={tiny.n1}", "--settings", TRAIN_ONE, "--out", str(out))
+    refused(status, err, str(tiny.shard), "made from frame store", "Fix: delete the shard")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("command", ["pseudolabel", "eval", "train --init"])
+def test_checkpoint_of_another_class_count_is_refused(tiny: Tiny, tmp_path: Path, command: str, capsys) -> None:
+    out = tmp_path / "out"
+    if command == "pseudolabel":
+        args = ["pseudolabel", *tiny.common(), "--checkpoint", str(tiny.foreign), "--frames",
+                str(tiny.frames / "uav02.h5"), "--height", "2", "--out", str(out)]
+    elif command == "eval":
+        args = ["eval", *tiny.common(), "--checkpoint", str(tiny.foreign), "--target",
+                f"uav02:2:{tiny.frames / 'uav02.h5'}", "--out", str(out)]
+    else:
+        args = ["train", *tiny.common(), "--stage", "N2", "--labelled", str(tiny.frames / "car00.h5"),
+                "--init", str(tiny.foreign), "--settings", json.dumps({"unlabelled_loss": "none", "init": "warm",
+                                                                       "iterations": 1}), "--out", str(out)]
+    status, err = run_cli(capsys, *args)
+    refused(status, err, str(tiny.foreign), "13 classes instead of 9", "Fix: delete this checkpoint")
+    assert not out.exists()
+
+
+# --- checkpoints that are not ours ---------------------------------------------------------------------
+def evil_files(directory: Path) -> list[tuple[Path, Path]]:
+    """(file, marker) pairs: a torch.save and a plain pickle whose unpickling would create the marker."""
+    pairs = []
+    for writer in ("torch", "pickle"):
+        marker, path = directory / f"pwned_{writer}", directory / f"evil_{writer}.pt"
+        content = {"g2a_format": "g2a-checkpoint/1", "state_dict": {"w": Payload(marker)}, "provenance_json": "{}"}
+        if writer == "torch":
+            torch.save(content, path)
+        else:
+            path.write_bytes(pickle.dumps(content, protocol=2))
+        pairs.append((path, marker))
+    return pairs
+
+
+@pytest.mark.parametrize("use", ["pseudolabel --checkpoint", "eval --checkpoint", "model.weights_file"])
+def test_pickle_with_code_is_refused_and_never_run(tiny: Tiny, tmp_path: Path, use: str, capsys) -> None:
+    for path, marker in evil_files(tmp_path):
+        out = tmp_path / f"out_{path.stem}"
+        if use.startswith("pseudolabel"):
+            args = ["pseudolabel", *tiny.common(), "--checkpoint", str(path), "--frames",
+                    str(tiny.frames / "uav02.h5"), "--height", "2", "--out", str(out)]
+        elif use.startswith("eval"):
+            args = ["eval", *tiny.common(), "--checkpoint", str(path), "--target",
+                    f"uav02:2:{tiny.frames / 'uav02.h5'}", "--out", str(out)]
+        else:
+            config = load_config(tiny.config)
+            config["model"] = {"weights_file": str(path)}
+            write_config(tmp_path / "config.yaml", config)
+            args = ["train", "--config", str(tmp_path / "config.yaml"), "--threads", "1", "--no-progress",
+                    "--stage", "N1", "--labelled", str(tiny.frames / "car00.h5"), "--settings", TRAIN_ONE,
+                    "--out", str(out)]
+        status, err = run_cli(capsys, *args)
+        refused(status, err, str(path), "refusing to unpickle arbitrary objects")
+        assert not marker.exists(), "the pickle's code ran"
+        assert not out.exists()
+    pickle.loads(pickle.dumps(Payload(tmp_path / "live")))  # the payload is real: unpickling it does run it
+    assert (tmp_path / "live").exists()
+
+
+# --- a full disk while writing a shard -----------------------------------------------------------------
+def _no_tmp_left(directory: Path) -> None:
+    assert not [p.name for p in directory.iterdir() if p.name.endswith(".tmp")]
+
+
+def _limit_file_size(limit: int):
+    def apply() -> None:
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a write past the limit then fails with EFBIG
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, resource.RLIM_INFINITY))
+    return apply
+
+
+def test_file_size_limit_while_writing_a_shard(tiny: Tiny, tmp_path: Path) -> None:
+    out_dir = tmp_path / "shards"
+    out_dir.mkdir()
+    out, neighbour = out_dir / "X2_by_N1.h5", out_dir / "X3_by_N2.h5"
+    previous = b"previous shard bytes"  # an older version under the final name, and another output beside it
+    out.write_bytes(previous)
+    shutil.copy(tiny.shard, neighbour)
+    before = {p: p.read_bytes() for p in (out, neighbour)}
+    limit = len(tiny.shard.read_bytes()) // 2  # the new shard is as big as tiny.shard: it cannot fit
+    command = [sys.executable, "-m", "g2a.cli", "pseudolabel", *tiny.common(), "--checkpoint", str(tiny.n1),
+               "--frames", str(tiny.frames / "uav02.h5"), "--height", "2", "--out", str(out)]
+    result = subprocess.run(command, capture_output=True, text=True, timeout=600, preexec_fn=_limit_file_size(limit),
+                            env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})
+    refused(result.returncode, result.stderr, str(out), "no space left on the device or file size limit", "Fix: free")
+    lost = sum(p.read_bytes() != content for p, content in before.items())
+    COUNTS["outputs lost"] += lost
+    assert lost == 0
+    _no_tmp_left(out_dir)
+
+
+@pytest.fixture
+def small_tmpfs(tmp_path: Path) -> Iterator[Path]:
+    """A 256 KiB tmpfs (root only; skipped where mounting is not allowed)."""
+    mount = tmp_path / "tmpfs"
+    mount.mkdir()
+    if os.geteuid() != 0 or shutil.which("mount") is None:
+        pytest.skip("mounting a tmpfs needs root")
+    done = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(mount)], capture_output=True)
+    if done.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {done.stderr.decode().strip()}")
+    try:
+        yield mount
+    finally:
+        subprocess.run(["umount", str(mount)], check=True)
+
+
+def test_disk_full_while_writing_a_shard(tiny: Tiny, small_tmpfs: Path, capsys) -> None:
+    out, neighbour = small_tmpfs / "X2_by_N1.h5", small_tmpfs / "X3_by_N2.h5"
+    shutil.copy(tiny.shard, out)
+    shutil.copy(tiny.shard, neighbour)
+    before = {p: p.read_bytes() for p in (out, neighbour)}
+    # fill the rest of the disk
+    with open(small_tmpfs / "filler", "wb", buffering=0) as filler, pytest.raises(OSError, match="No space left"):
+        while True:
+            filler.write(b"\0" * 1024)
+    status, err = run_cli(capsys, "pseudolabel", *tiny.common(), "--checkpoint", str(tiny.n1), "--frames",
+                          str(tiny.frames / "uav02.h5"), "--height", "2", "--out", str(out))
+    refused(status, err, str(out), "no space left on the device", "previous version is untouched")
+    lost = sum(p.read_bytes() != content for p, content in before.items())
+    COUNTS["outputs lost"] += lost
+    assert lost == 0
+    _no_tmp_left(small_tmpfs)
+    assert read_label_shard(out).labels.shape == (4, 24, 40)
+
+
+# --- bad configs ---------------------------------------------------------------------------------------
+def _datasets_with(**entry_changes) -> dict:
+    config = base_config()
+    config["datasets"]["synth"].update(entry_changes)
+    return config["datasets"]
+
+
+HEIGHTS_OUT_OF_ORDER = [{"height": 1, "sequence": "car00"}, {"height": 3, "sequence": "uav03"},
+                        {"height": 2, "sequence": "uav02"}, {"height": 4, "sequence": "uav04"}]
+BAD_CONFIGS = {  # name: (top-level changes, key the error must name, target)
+    "unknown encoder": ({"model": {"encoder": "resnet19"}}, "model.encoder", None),
+    "heights out of order": ({"datasets": _datasets_with(heights=HEIGHTS_OUT_OF_ORDER)}, "datasets.synth.heights",
+                             None),
+    "interval 0": ({"ablations": {"skip": {"interval": 0}}}, "ablations", None),
+    "interval past the last height": ({"ablations": {"skip": {"interval": 4}}}, "ablations.skip.interval",
+                                      "results/synth/ablations/skip/eval_N2.csv"),
+    "negative lr": ({"train": {**base_config()["train"], "lr": -0.01}}, "lr", None),
+    "unknown default data set": ({"default_datasets": ["nosuch"]}, "default_datasets", None),
+    "data set folder missing": ({"default_datasets": ["airsim"]}, "data/airsim not found", None),
+}
+
+
+@pytest.mark.parametrize("case", [c for c in BAD_CONFIGS if BAD_CONFIGS[c][2] is None and "missing" not in c])
+def test_bad_config_is_rejected_by_load_config(tmp_path: Path, case: str, capsys) -> None:
+    changes, key, _ = BAD_CONFIGS[case]
+    path = write_config(tmp_path / "bad.yaml", base_config(**changes))
+    status, err = run_cli(capsys, "train", "--config", str(path), "--stage", "N1", "--labelled", "x.h5",
+                          "--out", str(tmp_path / "N1.pt"))
+    refused(status, err, str(path), key)
+
+
+def test_every_common_encoder_is_known_to_smp_or_timm() -> None:
+    from g2a.models.build import _check_encoder
+
+    for name in COMMON_ENCODERS:
+        _check_encoder(name)
+    with pytest.raises(ConfigError, match="model.encoder"):
+        check_encoder("tu-nosuchnet")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", list(BAD_CONFIGS))
+def test_bad_config_is_rejected_before_any_job_starts(tmp_path: Path, case: str) -> None:
+    changes, key, target = BAD_CONFIGS[case]
+    write_workflow_config(tmp_path, **changes)
+    result = snakemake(tmp_path, *([target] if target else []), check=False)
+    text = result.stdout + result.stderr
+    COUNTS["bad inputs tried"] += 1
+    assert result.returncode != 0 and key in text, text[-3000:]
+    assert not list(tmp_path.glob("results/*/logs")) and not (tmp_path / "data").exists(), "a job ran"
+    COUNTS["bad inputs refused"] += 1
+
+
+# --- the kill campaign ---------------------------------------------------------------------------------
+CHAIN_TARGET = "results/synth/eval_N3.csv"
+CHAIN = "results/synth/ours"
+CHECKPOINTS = [f"{CHAIN}/N{i}.pt" for i in (1, 2, 3)]
+CURVES = [f"{CHAIN}/N{i}.curve.csv" for i in (1, 2, 3)]
+SHARDS = [f"{CHAIN}/shards/{name}.h5" for name in ("X2_by_N1", "X2_by_N2", "X3_by_N2")]
+EVALS = [CHAIN_TARGET]
+FINAL = CHECKPOINTS + CURVES + SHARDS + EVALS
+FRAMES_PER_HEIGHT, TEST_FRAMES = 4, 2
+RULES = {"train": CHECKPOINTS, "pseudolabel": SHARDS[:1] + SHARDS[2:]}
+
+
+def campaign_config() -> dict:
+    """3 heights, 4 frames each; N_1 gets 4 iterations too (config.yaml's stages.1 is merged in otherwise)."""
+    config = base_config(stages={"1": {"iterations": 4}})
+    synth = config["datasets"]["synth"]
+    synth["heights"] = synth["heights"][:3]
+    synth["synth"].update(frames_per_height=FRAMES_PER_HEIGHT, test_frames=TEST_FRAMES)
+    return config
+
+
+def complete(path: Path) -> bool:
+    """True if the output under its final name is whole; FileNotFoundError if it vanished meanwhile."""
+    try:
+        if path.suffix == ".pt":
+            load_checkpoint(path)
+        elif path.suffix == ".h5":
+            return read_label_shard(path).labels.shape[0] == FRAMES_PER_HEIGHT
+        elif path.name.startswith("eval_"):
+            return len(list(csv.DictReader(path.read_text().splitlines()[1:]))) == 2 + 1
+        else:
+            return len(path.read_text().splitlines()) >= 2
+    except G2AError:
+        if not path.exists():
+            raise FileNotFoundError(path) from None
+        return False
+    return True
+
+
+class Watcher(threading.Thread):
+    """Samples the final outputs every 50 ms: each new version must already be complete."""
+
+    def __init__(self, workdir: Path) -> None:
+        super().__init__(daemon=True)
+        self.workdir, self.stop, self.seen, self.partial = workdir, threading.Event(), {}, []
+
+    def run(self) -> None:
+        while not self.stop.wait(0.05):
+            for rel in FINAL:
+                path = self.workdir / rel
+                try:
+                    stat = path.stat()
+                    version = (stat.st_ino, stat.st_size, stat.st_mtime_ns)
+                    if self.seen.get(rel) == version:
+                        continue
+                    COUNTS["final-name files sampled"] += 1
+                    if not complete(path):
+                        self.partial.append(rel)
+                        COUNTS["half-written files seen"] += 1
+                    self.seen[rel] = version
+                except (FileNotFoundError, OSError):
+                    continue
+
+
+def compare_outputs(workdir: Path, reference: dict[str, object], present_only: bool) -> list[str]:
+    """Final outputs that differ from the reference run's (checkpoints bitwise, CSV metrics, shard labels)."""
+    differing = []
+    for rel in FINAL:
+        path = workdir / rel
+        if not path.exists():
+            if not present_only:
+                differing.append(f"{rel} missing")
+            continue
+        if read_output(path) != reference[rel]:
+            differing.append(f"{rel} differs")
+    return differing
+
+
+def read_output(path: Path) -> object:
+    if path.suffix == ".pt":
+        return path.read_bytes()
+    if path.suffix == ".h5":
+        with h5py.File(path, "r") as handle:
+            return handle["labels"][...].tobytes(), handle.attrs["producer_checkpoint_sha256"]
+    rows = list(csv.DictReader(line for line in path.read_text().splitlines() if not line.startswith("#")))
+    return [{k: v for k, v in row.items() if k != "images_per_s"} for row in rows]  # timing varies
+
+
+def reference_seconds(workdir: Path) -> dict[str, float]:
+    """Wall seconds of each chain job in the reference run (its benchmark files)."""
+    seconds = {}
+    for tsv in (workdir / "results/synth/benchmarks/ours").glob("*.tsv"):
+        seconds[tsv.stem] = float(tsv.read_text().splitlines()[1].split("\t")[0])
+    return seconds
+
+
+@pytest.fixture(scope="module")
+def reference_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The 3-height chain, run once without interruption."""
+    workdir = tmp_path_factory.mktemp("reference")
+    write_workflow_config(workdir, campaign_config())
+    snakemake(workdir, CHAIN_TARGET)
+    return workdir
+
+
+def g2a_jobs(workdir: Path, kind: str | None) -> list[tuple[int, str]]:
+    """(pid, stage) of the running `g2a <kind>` job processes of this workdir (any kind for None)."""
+    jobs = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            argv = (entry / "cmdline").read_bytes().split(b"\0")
+            cwd = os.readlink(entry / "cwd")
+        except OSError:
+            continue
+        words = [w.decode(errors="replace") for w in argv if w]
+        at = next((k for k, w in enumerate(words[:3]) if w.endswith("/g2a") or w == "g2a"), None)
+        if at is None or len(words) <= at + 1 or cwd != str(workdir):
+            continue
+        if words[at + 1] in ("train", "pseudolabel", "eval") and (kind is None or words[at + 1] == kind):
+            stage = next((words[k + 1] for k, w in enumerate(words[:-1]) if w in ("--stage", "--out")), "?")
+            jobs.append((int(entry.name), stage))
+    return jobs
+
+
+def pending(workdir: Path) -> dict[str, list[str]]:
+    return {kind: [rel for rel in outputs if not (workdir / rel).exists()] for kind, outputs in RULES.items()}
+
+
+def gone(workdir: Path, timeout: float = 10.0) -> bool:
+    """True once no g2a job of this workdir is left running (a killed workflow leaves no orphan writer)."""
+    deadline = time.monotonic() + timeout
+    while g2a_jobs(workdir, None):
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.1)
+    return True
+
+
+def kill_point(workdir: Path, process: subprocess.Popen, victim: str, fraction: float,
+               seconds: dict[str, float]) -> str:
+    """Kill a `g2a <victim>` job (or the whole workflow) `fraction` into its typical run time; '' if none ran."""
+    deadline = time.monotonic() + 600
+    while time.monotonic() < deadline and process.poll() is None:
+        jobs = g2a_jobs(workdir, None if victim == "workflow" else victim)
+        if jobs:
+            break
+        time.sleep(0.05)
+    else:
+        return ""
+    if victim == "workflow":  # a moment in the running job or soon after it (a job's typical time)
+        delay = fraction * seconds.get("train_2", 20.0)
+        time.sleep(delay)
+        if process.poll() is not None:
+            return ""
+        os.killpg(process.pid, signal.SIGKILL)
+        return f"workflow {delay:.1f} s after {', '.join(stage for _, stage in jobs)} started"
+    pid, stage = jobs[0]
+    delay = fraction * seconds.get(f"{victim}_2", 15.0)
+    time.sleep(delay)
+    if (pid, stage) not in g2a_jobs(workdir, victim):
+        return ""
+    os.kill(pid, signal.SIGKILL)
+    return f"{victim} {Path(stage).name} {delay:.1f} s after it started"
+
+
+def start(workdir: Path) -> subprocess.Popen:
+    return subprocess.Popen(snakemake_command(workdir, CHAIN_TARGET), cwd=workdir, env=snakemake_env(),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+
+
+@pytest.mark.slow
+def test_kill_campaign_loses_and_corrupts_nothing(reference_run: Path, tmp_path: Path) -> None:
+    seed, kills = int(os.environ.get("G2A_FAULT_SEED", "6")), int(os.environ.get("G2A_FAULT_KILLS", "10"))
+    rng = random.Random(seed)
+    victims = ["train", "pseudolabel", "workflow"] * (kills // 3 + 1)
+    rng.shuffle(victims)  # every kind of victim, in a seeded order; each at a seeded moment
+    reference = {rel: read_output(reference_run / rel) for rel in FINAL}
+    seconds = reference_seconds(reference_run)
+    workdir = tmp_path / "campaign"
+    shutil.copytree(reference_run, workdir, symlinks=True)  # data and frame stores as they are (mtimes kept)
+    shutil.rmtree(workdir / CHAIN)
+    shutil.rmtree(workdir / "results/synth/.state", ignore_errors=True)
+    (workdir / CHAIN_TARGET).unlink()
+    watcher = Watcher(workdir)
+    watcher.start()
+    log, locked = [], False
+    process = start(workdir)
+    try:
+        while COUNTS["kill points"] < kills:
+            if process.poll() is not None:  # the attempt ended (a job was killed, or the chain is done): rerun
+                if (workdir / CHAIN_TARGET).exists():  # done early: redo everything after N_1
+                    for rel in FINAL:
+                        if "N1." not in rel:
+                            (workdir / rel).unlink(missing_ok=True)
+                if locked:
+                    snakemake(workdir, "--unlock")
+                process, locked = start(workdir), False
+                continue
+            victim = victims[COUNTS["kill points"]]
+            if victim != "workflow" and not pending(workdir)[victim]:
+                victim = "workflow"
+            what = kill_point(workdir, process, victim, rng.random(), seconds)
+            if not what:
+                continue
+            process.wait(timeout=600)
+            locked = victim == "workflow"
+            COUNTS["kill points"] += 1
+            assert gone(workdir), f"a g2a job outlived the kill of {what}"
+            differing = compare_outputs(workdir, reference, present_only=True)
+            assert not differing, f"after killing {what}: {differing}"
+            assert not watcher.partial, f"half-written under a final name: {watcher.partial}"
+            COUNTS["kill points survived"] += 1
+            log.append(what)
+        process.wait(timeout=600)
+        if locked:
+            snakemake(workdir, "--unlock")
+        snakemake(workdir, CHAIN_TARGET)  # the profile sets --rerun-incomplete
+    finally:
+        watcher.stop.set()
+        watcher.join()
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+            process.wait()
+    print("\n".join(f"kill point {k + 1}: {what}" for k, what in enumerate(log)))
+    lost = compare_outputs(workdir, reference, present_only=False)
+    COUNTS["outputs lost"] += len(lost)
+    assert not lost, lost
+    assert not watcher.partial
+    assert COUNTS["kill points survived"] == kills
+    assert {what.split()[0] for what in log} == {"train", "pseudolabel", "workflow"} or kills < 3
+    assert not list((workdir / "results/synth/.state").rglob("*.state")), "no training state is left over"
