@@ -534,8 +534,10 @@ def test_kill_campaign_loses_and_corrupts_nothing(reference_run: Path, tmp_path:
                     snakemake(workdir, "--unlock")
                 process, locked = start(workdir), False
                 continue
-            victim = victims[COUNTS["kill points"]]
-            if victim != "workflow" and not pending(workdir)[victim]:
+            todo, hit = pending(workdir), {what.split()[0] for what in log}
+            first_time = [kind for kind in ("pseudolabel", "train") if kind not in hit and todo[kind]]
+            victim = first_time[0] if first_time else victims[COUNTS["kill points"]]  # each kind at least once
+            if victim != "workflow" and not todo[victim]:
                 victim = "workflow"
             what = kill_point(workdir, process, victim, rng.random(), seconds)
             if not what:
