@@ -124,6 +124,8 @@ def register_train(sub: argparse._SubParsersAction, add_config: AddConfig) -> No
                    help="frames with ground truth (STORE) or pseudo-labels (STORE=SHARD); repeatable")
     p.add_argument("--unlabelled", action="append", default=[], metavar="STORE",
                    help="unlabelled frames for MixView / ClassMix; repeatable")
+    p.add_argument("--producer", action="append", default=[], metavar="SHARD=CHECKPOINT",
+                   help="the checkpoint that must have made a --labelled shard (refused otherwise); repeatable")
     p.add_argument("--init", help="checkpoint to start from (with train.init: warm)")
     p.add_argument("--settings", default="{}", help="JSON overrides of the train settings (applied last)")
     p.add_argument("--out", required=True, help="checkpoint to write")
@@ -153,19 +155,22 @@ def run_train(args: argparse.Namespace) -> int:
 
 def _train(args: argparse.Namespace, config: dict, settings: StageSettings, model: ModelSettings,
            device: torch.device, world: World) -> None:
-    from g2a.models import load_checkpoint
-    from g2a.train.inputs import LabelledSource, assemble
+    from g2a.models import check_compatible, load_checkpoint
+    from g2a.train.inputs import LabelledSource, assemble, parse_producers
     from g2a.train.stage import StageJob, train_stage
 
-    assembled = assemble([LabelledSource.parse(s) for s in args.labelled], [Path(s) for s in args.unlabelled])
+    assembled = assemble([LabelledSource.parse(s) for s in args.labelled], [Path(s) for s in args.unlabelled],
+                         parse_producers(args.producer))
+    dataset = config["datasets"].get(assembled.dataset, {})
     init_state = None
     if args.init:
         from g2a.io import sha256_file
 
-        init_state, _ = load_checkpoint(Path(args.init))
+        init_state, init_provenance = load_checkpoint(Path(args.init))
+        check_compatible(init_provenance, num_classes=assembled.data.num_classes, dataset=assembled.dataset,
+                         classes=dataset.get("classes"), path=args.init)
         assembled.inputs[str(args.init)] = sha256_file(args.init)
     out = Path(args.out)
-    dataset = config["datasets"].get(assembled.dataset, {})
     job = StageJob(
         checkpoint=out,
         curve=Path(args.curve) if args.curve else out.with_suffix(".curve.csv"),

@@ -92,6 +92,7 @@ class _Run:
     ddp: nn.Module | None = None  # the DistributedDataParallel wrapper of `model` when world.size > 1
     iteration: int = 0
     curve: list[dict[str, float]] = field(default_factory=list)
+    window: list[tuple[float, float, float]] = field(default_factory=list)  # losses since the last curve row
 
     @property
     def network(self) -> nn.Module:
@@ -191,7 +192,6 @@ def _wrap_ddp(run: _Run) -> None:
 def _loop(run: _Run, data: StageData, settings: StageSettings, job: StageJob, key: str,
           device: torch.device) -> None:
     total = settings.iterations
-    window: list[tuple[float, float, float]] = []
     images_in_window, started = 0, time.perf_counter()
     bar = tqdm(total=total, initial=run.iteration, desc=job.checkpoint.stem, unit="it",
                disable=not job.progress or not run.world.is_main, dynamic_ncols=True, mininterval=1.0)
@@ -202,16 +202,16 @@ def _loop(run: _Run, data: StageData, settings: StageSettings, job: StageJob, ke
             group["lr"] = lr
         weight = mixview_weight(t, total)
         loss, supervised, unlabelled, images = _step(run, data, settings, weight, t, device)
-        window.append((loss, supervised, unlabelled))
+        run.window.append((loss, supervised, unlabelled))
         images_in_window += images
         run.iteration += 1
         if run.iteration % LOG_EVERY == 0 or run.iteration == total:
             elapsed = max(time.perf_counter() - started, 1e-9)
-            window, images_in_window = _over_ranks(window, images_in_window, run.world)
+            window, images_in_window = _over_ranks(run.window, images_in_window, run.world)
             row = _curve_row(run.iteration, window, weight, lr, images_in_window / elapsed)
             run.curve.append(row)
             bar.set_postfix(loss=f"{row['loss']:.3f}", img_s=f"{row['images_per_s']:.1f}")
-            window, images_in_window, started = [], 0, time.perf_counter()
+            run.window, images_in_window, started = [], 0, time.perf_counter()
         bar.update(1)
         if run.iteration % settings.checkpoint_every == 0 and run.iteration < total:
             _save_resumable(run, job, key)

@@ -41,6 +41,7 @@ def save_state(path: Path, key: str, run: _Run, ranks: list[dict[str, Any]] | No
         "labelled_sampler": run.labelled_sampler.state_dict(),
         "unlabelled_sampler": None if run.unlabelled_sampler is None else run.unlabelled_sampler.state_dict(),
         "curve": run.curve,
+        "window": run.window,  # the losses the next curve row averages: a resumed curve equals an uninterrupted one
     }
     with atomic_path(path) as tmp:
         torch.save(state, tmp)
@@ -71,6 +72,7 @@ def load_state(path: Path, key: str, run: _Run) -> bool:
         run.unlabelled_sampler.load_state_dict(state["unlabelled_sampler"])
     run.iteration = int(state["iteration"])
     run.curve = list(state["curve"])
+    run.window = [tuple(losses) for losses in state.get("window", [])]
     return True
 
 

@@ -83,6 +83,11 @@ def replica_chain(wildcards):
     return chain_of(wildcards, Chain.name_of_eval_dir(wildcards.replica))
 
 
+def producer_args(made_by):
+    """--producer SHARD=CHECKPOINT for each label shard: the trainer refuses a shard another checkpoint made."""
+    return " ".join(f"--producer {shard}={checkpoint}" for shard, checkpoint in made_by)
+
+
 def baselines_of(wildcards):
     """The Baselines of a job's seed folder and height folder ({upto}: '' or 'upto<i>/', {bdir}: with baselines/)."""
     upto = wildcards.get("upto") or wildcards.get("bdir", "").removeprefix("baselines/")
