@@ -14,22 +14,6 @@ configfile: os.path.join(workflow.basedir, "config", "config.yaml")
 validate(config, "workflow/schemas/config.schema.json")
 
 
-def _check_config():
-    """What the schema cannot say (heights in order, known encoder and data sets), before any job starts."""
-    from snakemake.exceptions import WorkflowError
-
-    from g2a.config import check_config
-    from g2a.errors import ConfigError
-
-    try:
-        check_config(config, "the workflow config")
-    except ConfigError as error:
-        raise WorkflowError(str(error)) from None
-
-
-_check_config()
-
-
 wildcard_constraints:
     dataset="[A-Za-z0-9_-]+",
     frame_list="[A-Za-z0-9_.-]+",

@@ -16,6 +16,20 @@ from g2a.workflow import (
 )
 from g2a.errors import G2AError
 
+def check_config_before_jobs():
+    """What the schema cannot say (heights in order, known encoder and data sets), before any job starts."""
+    from snakemake.exceptions import WorkflowError
+
+    from g2a.config import check_config
+    from g2a.errors import ConfigError
+
+    try:
+        check_config(config, "the workflow config")
+    except ConfigError as error:
+        raise WorkflowError(str(error)) from None
+
+
+check_config_before_jobs()
 RESULTS = Path(config.get("results", "results"))
 MAX_STAGES = max(len(d["heights"]) for d in config["datasets"].values())
 # `snakemake` with no target runs the main chain of these data sets
