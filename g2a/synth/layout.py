@@ -188,7 +188,7 @@ class TileBuilder:
         """Hedge, fence, wall or nothing along a plot's front, with an optional gap (driveway)."""
         kind = self.rng.choice(4, p=[0.50, 0.25, 0.12, 0.13])
         pieces = [(xa + 0.3, xb - 0.3)] if gap is None else [(xa + 0.3, gap[0]), (gap[1], xb - 0.3)]
-        height = {0: self.u(1.2, 5.5), 1: self.u(1.0, 2.4), 2: self.u(1.0, 3.5)}.get(int(kind), 0.0)
+        height = {0: self.u(1.2, 5.5), 1: self.u(1.2, 3.2), 2: self.u(1.0, 3.5)}.get(int(kind), 0.0)
         colour = (pal.vary(self.rng, pal.HEDGE, 0.12) if kind == 0 else pal.pick(self.rng, pal.FENCES)
                   if kind == 1 else pal.pick(self.rng, pal.WALLS))
         style = (self.u(0.15, 0.3), self.u(0.5, 0.8), 0.0, float(self.chance(0.3)))
@@ -228,7 +228,7 @@ class TileBuilder:
         dx0 = xa + 0.8 if left_drive else xb - 0.8 - drive_w
         setback, depth = self.u(2.5, 8.0), self.u(8.0, 12.0)
         self._lawn(xa, xb, s, b, HALF_Y)
-        drive_col = pal.vary(self.rng, pal.CONCRETE if self.chance(0.6) else pal.ASPHALT, 0.06)
+        drive_col = pal.vary(self.rng, pal.CONCRETE if self.chance(0.6) else pal.BLOCK_PAVING, 0.06)
         self.paint.side_rect(dx0, dx0 + drive_w, s, b, b + setback + 6.0, GROUND, drive_col)
         self._front_boundary(xa, xb, s, b, (dx0 - 0.2, dx0 + drive_w + 0.2))
         hx0, hx1 = (dx0 + drive_w + 1.0, xb - 1.0) if left_drive else (xa + 1.0, dx0 - 1.0)
@@ -256,7 +256,7 @@ class TileBuilder:
                          BUILDING, pal.pick(self.rng, pal.FENCES), pal.pick(self.rng, pal.ROOFS), tex=PLAIN)
         if self.chance(0.5):  # fence between plots
             style = (self.u(0.15, 0.3), self.u(0.5, 0.8), 1.0, float(self.chance(0.4)))
-            self.fence_y(xa + 0.1, s * (b + 1.0), s * HALF_Y, self.u(1.2, 1.9), pal.pick(self.rng, pal.FENCES), style)
+            self.fence_y(xa + 0.1, s * (b + 1.0), s * HALF_Y, self.u(1.4, 2.8), pal.pick(self.rng, pal.FENCES), style)
         self._bins(dx0 - 0.9, s, b)
 
     def _yard_plants(self, xa: float, xb: float, s: int, b: float, setback: float, depth: float) -> None:

@@ -11,6 +11,7 @@ MARKING_WHITE: Colour = (0.86, 0.86, 0.82)
 MARKING_YELLOW: Colour = (0.86, 0.72, 0.20)
 CONCRETE: Colour = (0.64, 0.62, 0.57)
 PAVING: Colour = (0.58, 0.52, 0.46)
+BLOCK_PAVING: Colour = (0.56, 0.38, 0.31)  # red-brown driveway blocks
 DIRT: Colour = (0.46, 0.36, 0.25)
 GRAVEL: Colour = (0.55, 0.52, 0.47)
 LAWN: Colour = (0.30, 0.48, 0.19)
@@ -30,7 +31,9 @@ CARS: tuple[Colour, ...] = (
     (0.90, 0.90, 0.90), (0.07, 0.07, 0.08), (0.66, 0.67, 0.69), (0.38, 0.39, 0.41), (0.62, 0.07, 0.07),
     (0.10, 0.20, 0.52), (0.12, 0.28, 0.18), (0.72, 0.66, 0.52), (0.85, 0.70, 0.10), (0.28, 0.10, 0.30),
 )
-CAR_WEIGHTS = (0.22, 0.18, 0.17, 0.12, 0.08, 0.08, 0.05, 0.05, 0.03, 0.02)
+# painted colours dominate: greys and blacks look like asphalt and roofs from above, so a car seen only
+# from the side at 1 m would be recognised by its shape alone, which changes fastest with height
+CAR_WEIGHTS = (0.10, 0.06, 0.08, 0.05, 0.18, 0.17, 0.10, 0.06, 0.14, 0.06)
 FENCES: tuple[Colour, ...] = ((0.88, 0.87, 0.84), (0.45, 0.32, 0.20), (0.25, 0.26, 0.27), (0.60, 0.48, 0.34))
 METAL: tuple[Colour, ...] = ((0.45, 0.46, 0.48), (0.20, 0.30, 0.22), (0.25, 0.25, 0.27))
 WOOD_POLE: Colour = (0.36, 0.27, 0.19)

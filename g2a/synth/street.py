@@ -19,7 +19,7 @@ NY = int(round(2 * HALF_Y / RES))
 class StreetParams:
     """Layout and lighting constants of one world. Side index 0 is the right side (y < 0), 1 the left."""
 
-    road_half: float  # half width of the road (two lanes plus parking lanes)
+    road_half: float  # half width of the road (a wide lane plus a parking strip each way)
     verge: tuple[float, float]  # verge width between the road and the sidewalk, per side
     verge_grass: tuple[bool, bool]  # grass (Plant) or gravel (Ground) verge
     sidewalk: tuple[float, float]  # sidewalk width per side
@@ -44,7 +44,7 @@ class StreetParams:
         sun = (np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth), np.sin(elevation))
         verge = tuple(float(rng.choice([0.0, rng.uniform(1.5, 3.0)], p=[0.15, 0.85])) for _ in range(2))
         return StreetParams(
-            road_half=float(rng.uniform(4.0, 4.6)),
+            road_half=float(rng.uniform(5.4, 6.4)),  # wide lanes: the kerbs enter the lowest rows over 3-6 m
             verge=(verge[0], verge[1]),
             verge_grass=(bool(rng.random() < 0.9), bool(rng.random() < 0.9)),
             sidewalk=(float(rng.uniform(1.3, 2.2)), float(rng.uniform(1.3, 2.2))),
