@@ -1,19 +1,30 @@
-# Slurm cluster: `snakemake --profile profiles/slurm results/synth/eval_N10.csv`
-# Adapt slurm_partition (and slurm_account, or keep slurm-no-account) to your cluster; README "Cluster".
+# Slurm cluster, through snakemake-executor-plugin-slurm (2.8):
+#   snakemake --workflow-profile none --profile profiles/slurm results/synth/eval_N10.csv
+# (--workflow-profile none: else profiles/default, next to the Snakefile, is stacked on top of this profile
+#  and its `cores: 2` caps every job's threads -- and so its --cpus-per-task -- at 2.)
+# To adapt it to your cluster (README "Cluster"):
+#   partition  slurm_partition under default-resources (CPU jobs); the GPU partition in &gpu_job below
+#   account    delete slurm-no-account and add slurm_account: <account> under default-resources
+#   GPU type   gpu_model: <type> next to gpu: 1 (sbatch --gpus=<type>:1), or instead of both
+#              gres: "gpu:<type>:1" (sbatch --gres=gpu:<type>:1); the plugin rejects gpu together with gres
+#   extra      slurm_extra: "'--qos=... --constraint=...'" for anything else sbatch needs
+# tests/slurm/run.sh runs the tiny chain with this profile on a one-node localhost Slurm. It reads this file
+# and overrides only what that node cannot give: it drops gpu/gpu_model/gres, sets its own partition and
+# caps threads at 2 and mem_mb at the node's memory; everything else here is used as it is.
 executor: slurm
-jobs: 4
-latency-wait: 30
-rerun-incomplete: true
+jobs: 4                              # jobs queued in Slurm at once (the chain itself is sequential)
+latency-wait: 30                     # shared file systems may show outputs late
+rerun-incomplete: true               # a killed training job resumes from its saved state
 keep-going: true
 printshellcmds: true
-slurm-no-account: true               # replace with slurm_account in default-resources on accounting clusters
-slurm-status-command: squeue
+slurm-no-account: true               # no account (plugin 2.8 still tries `sacct` to guess one, then goes without)
+slurm-status-command: squeue         # works without slurmdbd; the plugin's default is sacct
 slurm-init-seconds-before-status-checks: 5
-default-resources:
+default-resources:                   # synth, prepare, inspect, plot and anything not listed below
   slurm_partition: debug             # placeholder: your CPU partition
   mem_mb: 2000
-  runtime: 30
-set-threads:
+  runtime: 30                        # minutes
+set-threads:                         # --cpus-per-task of each job (a rule's own `threads:` are 1-2)
   train_1: 8
   train_2: 8
   train_3: 8
@@ -24,15 +35,67 @@ set-threads:
   train_8: 8
   train_9: 8
   train_10: 8
+  train_baseline: 8
+  pseudolabel_2: 4
+  pseudolabel_3: 4
+  pseudolabel_4: 4
+  pseudolabel_5: 4
+  pseudolabel_6: 4
+  pseudolabel_7: 4
+  pseudolabel_8: 4
+  pseudolabel_9: 4
+  pseudolabel_10: 4
+  pseudolabel_by_ground_only: 4
+  eval_1: 4
+  eval_2: 4
+  eval_3: 4
+  eval_4: 4
+  eval_5: 4
+  eval_6: 4
+  eval_7: 4
+  eval_8: 4
+  eval_9: 4
+  eval_10: 4
+  eval_baseline: 4
 set-resources:
-  # training on one GPU each; `gpu` / `gpu_model` are read by the slurm executor plugin (--gpus)
-  train_1: {gpu: 1, mem_mb: 16000, runtime: 120}
-  train_2: {gpu: 1, mem_mb: 16000, runtime: 120}
-  train_3: {gpu: 1, mem_mb: 16000, runtime: 120}
-  train_4: {gpu: 1, mem_mb: 16000, runtime: 120}
-  train_5: {gpu: 1, mem_mb: 16000, runtime: 120}
-  train_6: {gpu: 1, mem_mb: 16000, runtime: 120}
-  train_7: {gpu: 1, mem_mb: 16000, runtime: 120}
-  train_8: {gpu: 1, mem_mb: 16000, runtime: 120}
-  train_9: {gpu: 1, mem_mb: 16000, runtime: 120}
-  train_10: {gpu: 1, mem_mb: 16000, runtime: 120}
+  # training: one GPU each (plugin: `gpu` -> sbatch --gpus), host memory for the frame stores and loaders
+  train_1: &gpu_job
+    gpu: 1
+    # gpu_model: a100                # your GPU type, if the cluster has several
+    # slurm_partition: gpu           # your GPU partition, if it is not the default one
+    mem_mb: 16000
+    runtime: 120                     # minutes; the paper config's N_1 (800 iterations) is the longest
+  train_2: *gpu_job
+  train_3: *gpu_job
+  train_4: *gpu_job
+  train_5: *gpu_job
+  train_6: *gpu_job
+  train_7: *gpu_job
+  train_8: *gpu_job
+  train_9: *gpu_job
+  train_10: *gpu_job
+  train_baseline: {<<: *gpu_job, runtime: 240}
+  # pseudo-labelling and evaluation: CPU only (inference over a few hundred frames)
+  pseudolabel_2: &cpu_job
+    mem_mb: 4000
+    runtime: 30
+  pseudolabel_3: *cpu_job
+  pseudolabel_4: *cpu_job
+  pseudolabel_5: *cpu_job
+  pseudolabel_6: *cpu_job
+  pseudolabel_7: *cpu_job
+  pseudolabel_8: *cpu_job
+  pseudolabel_9: *cpu_job
+  pseudolabel_10: *cpu_job
+  pseudolabel_by_ground_only: *cpu_job
+  eval_1: *cpu_job
+  eval_2: *cpu_job
+  eval_3: *cpu_job
+  eval_4: *cpu_job
+  eval_5: *cpu_job
+  eval_6: *cpu_job
+  eval_7: *cpu_job
+  eval_8: *cpu_job
+  eval_9: *cpu_job
+  eval_10: *cpu_job
+  eval_baseline: *cpu_job
