@@ -82,5 +82,6 @@ def test_tiny_chain_through_a_local_slurm_equals_a_local_run() -> None:
         reasons = [line for line in output.splitlines() if line.startswith("SKIP:")]
         pytest.skip(reasons[-1] if reasons else f"{SCRIPT.relative_to(REPO)} exited {SKIP_CODE} (skipped)")
     print(output[-3000:])  # progress lines and wall times, shown by pytest -rP
-    assert process.returncode == 0 and output.rstrip().endswith("PASS"), (
+    lines = output.splitlines()
+    assert process.returncode == 0 and "PASS" in lines and "FAIL" not in lines, (
         f"{SCRIPT.relative_to(REPO)} exited {process.returncode}; its output ends:\n{output[-6000:]}")

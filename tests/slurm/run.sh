@@ -9,7 +9,7 @@
 #   2. writes slurm.conf, a munge key and all daemon state into one temporary folder (nothing under /etc);
 #   3. starts munged, slurmctld and slurmd by hand (no systemd) on loopback, on two free ports;
 #   4. waits (bounded) until `sinfo` shows the node idle;
-#   5. runs `snakemake --profile profiles/slurm` on config/test.yaml (N_1 as short as the other stages;
+#   5. runs `snakemake --profile profiles/slurm` on config/test.yaml (N_1 shortened to 8 iterations;
 #      target results/synth/eval_N4.csv), overriding on the command line only what this node cannot give
 #      (no GPU, 2 CPUs, its partition), and checks with squeue that the jobs got the profile's resources;
 #   6. runs the same target with profiles/default in a second folder;
@@ -21,7 +21,7 @@
 # failed; 4 usage error or missing tool (snakemake/python not on PATH); 77 SKIP (not root, or the
 # packages are missing and cannot be installed) -- the reason is printed on a line starting "SKIP:".
 #
-# Environment: G2A_SLURM_KEEP=1 keeps the temporary folder (its path is printed);
+# Environment: G2A_SLURM_KEEP=1 keeps the temporary folder (its path is printed; kept anyway on FAIL);
 #   G2A_SLURM_WAIT (seconds, default 60) bounds the wait for the node to become idle;
 #   G2A_SLURM_N1_ITERATIONS (default 8) sets N_1's iterations in both runs (see prepare_workdir).
 set -euo pipefail
@@ -40,7 +40,14 @@ COMMANDS=(slurmctld slurmd sinfo sbatch squeue scancel scontrol srun munged)
 START=$(date +%s)
 log() { printf '[slurm-test %4ds] %s\n' "$(($(date +%s) - START))" "$*"; }
 skip() { echo "SKIP: $*"; exit 77; }
-die() { local code=$1; shift; echo "ERROR: $*" >&2; echo "FAIL"; exit "$code"; }
+die() {  # code, message: once the temporary folder exists it is kept (and named in the last lines) to debug
+    local code=$1
+    shift
+    if [[ -n ${TMP:-} ]]; then G2A_SLURM_KEEP=1; fi
+    echo "ERROR: $*" >&2
+    echo "FAIL"
+    exit "$code"
+}
 
 # --- 1. prerequisites ----------------------------------------------------------------------------------
 [[ $(id -u) -eq 0 ]] || skip "tests/slurm/run.sh must run as root (it installs Debian packages and starts" \
