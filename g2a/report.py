@@ -24,7 +24,8 @@ def miou_by_sequence(rows: list[dict[str, str]]) -> dict[str, tuple[float, float
 
 
 def summary_table(evals: dict[str, Path]) -> list[dict[str, object]]:
-    """A row per model: mIoU per sequence, mean and std over the flight heights, mean RAI vs the first model."""
+    """A row per model: mIoU per sequence, mean and std over the flight heights, and the RAI of that mean
+    against the first model's (the paper's "mean RAI": 0.599 vs 0.496 -> +20.8 %), as `g2a.paper` does."""
     results = {name: miou_by_sequence(read_eval_csv(path)) for name, path in evals.items()}
     baseline_name = next(iter(results))
     baseline = results[baseline_name]
@@ -35,8 +36,8 @@ def summary_table(evals: dict[str, Path]) -> list[dict[str, object]]:
         row.update({seq: round(m, 4) for seq, (_, m) in values.items()})
         row["mean"] = round(float(np.mean(flight)), 4)
         row["std"] = round(float(np.std(flight)), 4)
-        rais = [rai(m, baseline[s][1]) for s, (h, m) in values.items() if not math.isnan(h) and s in baseline]
-        row[f"mean_rai_vs_{baseline_name}"] = round(float(np.mean(rais)), 4)
+        reference = [m for s, (h, m) in baseline.items() if not math.isnan(h)]
+        row[f"rai_vs_{baseline_name}"] = round(rai(float(np.mean(flight)), float(np.mean(reference))), 4)
         table.append(row)
     return table
 

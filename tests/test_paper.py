@@ -61,6 +61,18 @@ def test_main_table_is_the_mean_over_seeds_with_the_papers_rai(tmp_path: Path) -
     assert table[0]["rai_mean"] == 0.0
 
 
+def test_report_summary_uses_the_same_rai_of_the_means(tmp_path: Path) -> None:
+    from g2a.report import summary_table
+
+    go = write_eval(tmp_path / "go.csv", {2: 0.5, 3: 0.4}, test=0.1)
+    ours = write_eval(tmp_path / "ours.csv", {2: 0.5, 3: 0.6}, test=0.9)
+    table = summary_table({"Ground-only": go, "Ours": ours})
+    assert table[1]["mean"] == pytest.approx(0.55)  # flight heights only: the test sequence is a column
+    assert table[1]["rai_vs_Ground-only"] == pytest.approx(0.55 / 0.45 - 1, abs=1e-4)
+    assert table[1]["rai_vs_Ground-only"] == main_table([Runs("Ground-only", (go,)), Runs("Ours", (ours,))])[1][
+        "rai_mean"]
+
+
 def test_seeds_must_evaluate_the_same_sequences(tmp_path: Path) -> None:
     a = write_eval(tmp_path / "a.csv", {2: 0.5, 3: 0.4})
     b = write_eval(tmp_path / "b.csv", {2: 0.5})
