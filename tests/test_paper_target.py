@@ -30,7 +30,8 @@ def paper(tmp_path_factory: pytest.TempPathFactory) -> Path:
     (workdir / "test.yaml").write_text((REPO / "config" / "test.yaml").read_text())
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
     command = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--profile",
-               str(REPO / "profiles" / "default"), "--configfile", str(workdir / "test.yaml"), str(PAPER / "index.md")]
+               str(REPO / "profiles" / "default"), str(PAPER / "index.md"),
+               "--configfile", str(workdir / "test.yaml")]  # last: --configfile takes every value after it
     result = subprocess.run(command, cwd=workdir, env=env, capture_output=True, text=True, timeout=1800)
     assert result.returncode == 0, result.stderr[-4000:]
     return workdir
