@@ -20,10 +20,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402 (thread limits first)
 
-from g2a.synth.camera import route_pose  # noqa: E402
-from g2a.synth.classes import CLASS_NAMES, NUM_CLASSES, TARGET_SHARES  # noqa: E402
-from g2a.synth.render import Renderer  # noqa: E402
-from g2a.synth.world import World  # noqa: E402
+from g2a.synth.classes import CLASS_NAMES, TARGET_SHARES  # noqa: E402
+from g2a.synth.sample import class_shares, route_labels  # noqa: E402
 from g2a.synth.writer import TRAIN_WORLD  # noqa: E402
 
 HEIGHTS = tuple(float(h) for h in range(1, 11))
@@ -38,27 +36,11 @@ def parse_args() -> argparse.Namespace:
     return parser.parse_args()
 
 
-def render_labels(seed: int, size: tuple[int, int], frames: list[int]) -> np.ndarray:
-    """Labels (heights, frames, H, W) of the training world's route."""
-    world = World(seed, TRAIN_WORLD)
-    renderer = Renderer(world, *size)
-    out = np.empty((len(HEIGHTS), len(frames), *size), np.uint8)
-    for j, k in enumerate(frames):  # frame-major: the tiles near frame k are cached for every height
-        for i, h in enumerate(HEIGHTS):
-            out[i, j] = renderer.render(route_pose(world.params, k, h), np.random.default_rng(k))[1]
-    return out
-
-
-def shares(labels: np.ndarray) -> np.ndarray:
-    counts = np.bincount(labels.ravel(), minlength=NUM_CLASSES)[:NUM_CLASSES]
-    return counts / counts.sum()
-
-
 def main() -> None:
     args = parse_args()
     frames = [args.stride * j for j in range(args.frames)]
     t0 = time.perf_counter()
-    labels = render_labels(args.seed, (args.size[0], args.size[1]), frames)
+    labels = route_labels(args.seed, TRAIN_WORLD, (args.size[0], args.size[1]), HEIGHTS, frames)
     wall = time.perf_counter() - t0
     n = len(HEIGHTS) * len(frames)
     print(f"{n} frames at {args.size[0]}x{args.size[1]} in {wall:.1f} s ({n / wall:.1f} frames/s incl. tiles)")
@@ -68,10 +50,10 @@ def main() -> None:
     prev = [float("nan")] + [(labels[i] == labels[i - 1]).mean() for i in range(1, len(HEIGHTS))]
     for i, h in enumerate(HEIGHTS):
         step = "" if i < 2 else f"{from_ground[i] / from_ground[i - 1] - 1:+.1%}"
-        sh = shares(labels[i])
+        sh = class_shares(labels[i])
         print(f"{h:5.0f}   {from_ground[i]:.3f}  {step:>7}   {prev[i]:.3f}     | "
               + " ".join(f"{v:6.3f}" for v in sh))
-    overall = shares(labels)
+    overall = class_shares(labels)
     print("all heights shares | " + " ".join(f"{c}={v:.3f}" for c, v in zip(CLASS_NAMES, overall, strict=True)))
     ratios = {c: overall[CLASS_NAMES.index(c)] / t for c, t in TARGET_SHARES.items()}
     print("share / paper      | " + " ".join(f"{c}={r:.2f}" for c, r in ratios.items()))

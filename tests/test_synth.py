@@ -16,10 +16,8 @@ from g2a.data.spec import DatasetSpec, dataset_from_config
 from g2a.errors import ConfigError, DataError
 from g2a.synth import SynthOptions, generate
 from g2a.synth import writer as synth_writer
-from g2a.synth.camera import route_pose
 from g2a.synth.classes import CLASS_NAMES, NUM_CLASSES, SKY, TARGET_SHARES
-from g2a.synth.render import Renderer
-from g2a.synth.world import World
+from g2a.synth.sample import class_shares, route_labels
 
 REPO = Path(__file__).resolve().parents[1]
 SMALL = (48, 80)
@@ -53,19 +51,8 @@ def generated(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, DatasetSp
 
 @functools.cache
 def sample_labels(seed: int = 0, frames: tuple[int, ...] = tuple(range(0, 120, 10))) -> np.ndarray:
-    """Labels (heights, frames, H, W) rendered in memory along the route of a world."""
-    world = World(seed, 0)
-    renderer = Renderer(world, *SMALL)
-    out = np.empty((len(HEIGHTS), len(frames), *SMALL), np.uint8)
-    for i, h in enumerate(HEIGHTS):
-        for j, k in enumerate(frames):
-            out[i, j] = renderer.render(route_pose(world.params, k, h), np.random.default_rng(k))[1]
-    return out
-
-
-def shares(labels: np.ndarray) -> np.ndarray:
-    counts = np.bincount(labels.ravel(), minlength=NUM_CLASSES)[:NUM_CLASSES]
-    return counts / counts.sum()
+    """Labels (heights, frames, H, W) rendered in memory along the route of the training world."""
+    return route_labels(seed, 0, SMALL, HEIGHTS, frames)
 
 
 # --- options ------------------------------------------------------------------------------------------
@@ -194,7 +181,7 @@ def test_rejects_other_classes(tmp_path: Path) -> None:
 
 # --- what the frames show -----------------------------------------------------------------------------
 def test_every_class_present_and_shares_near_the_paper() -> None:
-    overall = shares(sample_labels())
+    overall = class_shares(sample_labels())
     assert (overall > 0).all(), dict(zip(CLASS_NAMES, overall.round(4), strict=True))
     largest = sorted(TARGET_SHARES, key=TARGET_SHARES.get, reverse=True)[:5]
     for name in largest:
@@ -203,7 +190,7 @@ def test_every_class_present_and_shares_near_the_paper() -> None:
 
 
 def test_view_changes_with_height() -> None:
-    per_height = np.stack([shares(labels) for labels in sample_labels()])
+    per_height = np.stack([class_shares(labels) for labels in sample_labels()])
     road, plant, ground = (per_height[:, CLASS_NAMES.index(c)] for c in ("Road", "Plant", "Ground"))
     sky = per_height[:, SKY]
     # Fixed pitch: the horizon stays put, so low objects sink below it and the sky share grows with height.
