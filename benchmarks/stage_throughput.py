@@ -6,7 +6,8 @@ Prints images/s of (a) a bare forward + backward + SGD step on random tensors of
 (labelled + MixView images), (b) a real MixView stage (`g2a.train.stage.train_stage`: sampling,
 augmentation, the online prediction ỹ_i = N_i(x_i), MixView, loss, logging), (c) bare batched inference
 and (d) `g2a.pseudolabel.pseudolabel` on a frame store, and the ratios (b)/(a) and (d)/(c). The goal is at
-least 0.85 for both. Numbers are only comparable within one run on an otherwise idle machine.
+least 0.85 for both. (d) is end to end; it is also shown without the model rebuild, a fixed cost per job.
+Numbers are only comparable within one run on an otherwise idle machine.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import torch
 import torch.nn.functional as F
 
 from g2a.device import set_threads
+from g2a.inference import model_from_checkpoint
 from g2a.models import build_model, checkpoint_provenance, forward_padded, save_checkpoint
 from g2a.pseudolabel import pseudolabel
 from g2a.train.pools import LabelledPool, UnlabelledPool
@@ -50,7 +52,7 @@ def bare_train(batch: int, size: tuple[int, int], iterations: int) -> float:
 def bare_infer(batch: int, size: tuple[int, int], frames: int) -> float:
     model = build_model(9).eval()
     x = torch.randn(batch, 3, *size).contiguous(memory_format=torch.channels_last)
-    model(x)
+    forward_padded(model, x)
     start = time.perf_counter()
     for _ in range(frames // batch):
         forward_padded(model, x).argmax(dim=1)
@@ -76,7 +78,13 @@ def stage_rate(settings: StageSettings, size: tuple[int, int], folder: Path) -> 
     return float(np.median(rates[1:])) if rates.size > 1 else settings.iterations * 16 / elapsed
 
 
-def pseudolabel_rate(size: tuple[int, int], frames: int, batch: int, folder: Path) -> float:
+def pseudolabel_rates(size: tuple[int, int], frames: int, batch: int, folder: Path) -> tuple[float, float]:
+    """Frames/s of `g2a.pseudolabel.pseudolabel` end to end, and without its fixed model-building cost.
+
+    End to end covers reading the frame store, rebuilding the model from its checkpoint, the first (warm-up)
+    batch, inference and writing the shard. The second figure subtracts the model rebuild, timed on its own
+    (`g2a.inference.model_from_checkpoint`), which does not grow with the number of frames.
+    """
     from g2a.data.store import write_frame_store_arrays
 
     rng = np.random.default_rng(1)
@@ -91,9 +99,13 @@ def pseudolabel_rate(size: tuple[int, int], frames: int, batch: int, folder: Pat
                                        dataset="bench")
     save_checkpoint(checkpoint, build_model(9).state_dict(), provenance)
     start = time.perf_counter()
+    model_from_checkpoint(checkpoint, torch.device("cpu"))
+    rebuild = time.perf_counter() - start
+    start = time.perf_counter()
     pseudolabel(checkpoint, store, folder / "X2.h5", height=2, device=torch.device("cpu"), batch_size=batch,
                 progress=False)
-    return frames / (time.perf_counter() - start)
+    elapsed = time.perf_counter() - start
+    return frames / elapsed, frames / max(elapsed - rebuild, 1e-9)
 
 
 def main() -> None:
@@ -104,6 +116,7 @@ def main() -> None:
     parser.add_argument("--infer-batch", type=int, default=32)
     parser.add_argument("--frames", type=int, default=256, help="frames to pseudo-label")
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=3, help="alternating inference rounds (median)")
     args = parser.parse_args()
     set_threads(args.threads)
     size = (args.size[0], args.size[1])
@@ -113,14 +126,18 @@ def main() -> None:
         folder = Path(tmp)
         bare = bare_train(2 * args.batch, size, args.iterations // 2)
         stage = stage_rate(settings, size, folder)
-        infer = bare_infer(args.infer_batch, size, args.frames)
-        labelled = pseudolabel_rate(size, args.frames, args.infer_batch, folder)
+        # inference is short: alternate bare and pseudo-labelling runs and take medians, so that a burst of
+        # load from elsewhere on the machine hits both sides alike
+        rounds = [(bare_infer(args.infer_batch, size, args.frames),
+                   *pseudolabel_rates(size, args.frames, args.infer_batch, folder)) for _ in range(args.repeats)]
+    infer, labelled, steady = (float(np.median(column)) for column in zip(*rounds, strict=True))
     print(f"size {size[0]}x{size[1]}, threads {args.threads}, stage batch {args.batch}+{args.batch}")
     print(f"bare forward+backward+step : {bare:7.1f} images/s")
     print(f"MixView stage (train_stage): {stage:7.1f} images/s   ratio {stage / bare:.2f} (goal >= 0.85)")
-    print(f"bare batched inference     : {infer:7.1f} images/s")
-    print(f"g2a pseudolabel            : {labelled:7.1f} images/s   ratio {labelled / infer:.2f} (goal >= 0.85)")
-
+    print(f"bare batched inference     : {infer:7.1f} images/s   (median of {args.repeats})")
+    print(f"g2a pseudolabel, end to end: {labelled:7.1f} images/s   ratio {labelled / infer:.2f} (goal >= 0.85; "
+          f"{args.frames} frames)")
+    print(f"  without the model rebuild: {steady:7.1f} images/s   ratio {steady / infer:.2f}")
 
 if __name__ == "__main__":
     main()
