@@ -296,7 +296,22 @@ def run_provenance(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- readme --------------------------------------------------------------------------------------------
+def register_readme(sub: argparse._SubParsersAction, add_config: AddConfig) -> None:
+    p = sub.add_parser("readme", help="refill a page's `<!-- include: FILE -->` blocks from result files")
+    p.add_argument("page", help="the Markdown page, e.g. README.md")
+    p.set_defaults(func=run_readme)
+
+
+def run_readme(args: argparse.Namespace) -> int:
+    from g2a.readme import update_page
+
+    for path in update_page(Path(args.page)):
+        print(f"{args.page}: included {path}")
+    return 0
+
+
 from g2a.paper_commands import register_paper  # noqa: E402  (its own module: the paper's tables and figures)
 
 REGISTRY = [register_synth, register_prepare, register_inspect, register_pseudolabel, register_train, register_eval,
-            register_plot, register_paper, register_provenance]
+            register_plot, register_paper, register_provenance, register_readme]

@@ -1,0 +1,67 @@
+"""`g2a readme`: generated README sections come from result files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from g2a.cli import main
+from g2a.errors import DataError
+from g2a.readme import fill_includes, include_paths, update_page
+
+PAGE = """# Title
+
+<!-- include: results/table.md -->
+old table
+<!-- end include -->
+
+text between
+
+<!-- include: results/other.md -->
+<!-- end include -->
+tail
+"""
+
+
+def _write(folder: Path, name: str, text: str) -> None:
+    (folder / "results").mkdir(exist_ok=True)
+    (folder / "results" / name).write_text(text)
+
+
+def test_blocks_are_replaced_by_the_files_text_and_the_rest_is_kept(tmp_path: Path) -> None:
+    _write(tmp_path, "table.md", "| a |\n|---|\n| 1 |\n")
+    _write(tmp_path, "other.md", "second")
+    filled = fill_includes(PAGE, tmp_path)
+    assert "old table" not in filled
+    assert "<!-- include: results/table.md -->\n| a |\n|---|\n| 1 |\n<!-- end include -->" in filled
+    assert "<!-- include: results/other.md -->\nsecond\n<!-- end include -->" in filled
+    assert filled.startswith("# Title\n") and "text between" in filled and filled.endswith("tail\n")
+    # idempotent: filling again changes nothing
+    assert fill_includes(filled, tmp_path) == filled
+    assert include_paths(PAGE) == ["results/table.md", "results/other.md"]
+
+
+def test_missing_file_names_it_and_leaves_the_page_untouched(tmp_path: Path) -> None:
+    page = tmp_path / "README.md"
+    page.write_text(PAGE)
+    _write(tmp_path, "table.md", "x")
+    with pytest.raises(DataError, match="other.md"):
+        update_page(page)
+    assert page.read_text() == PAGE
+
+
+def test_cli_rewrites_the_page(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    page = tmp_path / "README.md"
+    page.write_text(PAGE)
+    _write(tmp_path, "table.md", "new")
+    _write(tmp_path, "other.md", "more")
+    assert main(["readme", str(page)]) == 0
+    assert "new\n<!-- end include -->" in page.read_text()
+    assert "included results/table.md" in capsys.readouterr().out
+
+
+def test_page_without_blocks_is_an_error(tmp_path: Path) -> None:
+    page = tmp_path / "README.md"
+    page.write_text("# nothing\n")
+    assert main(["readme", str(page)]) == 2
