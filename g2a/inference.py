@@ -28,7 +28,7 @@ def model_from_checkpoint(path: Path, device: torch.device) -> tuple[nn.Module, 
     settings = model_settings(checkpoint_config(provenance).get("model"))
     # the stored weights replace any initial weights: build without reading weights files again
     model = build_model(int(provenance["num_classes"]), encoder=settings.encoder, encoder_weights=None,
-                        output_stride=settings.output_stride)
+                        output_stride=settings.output_stride, decoder_channels=settings.decoder_channels)
     model.load_state_dict(state)
     model = model.to(device).eval()
     return model, provenance

@@ -310,3 +310,21 @@ def test_set_threads_and_seed_everything():
     g2 = seed_everything(5)
     b = (torch.rand(3), torch.randint(0, 100, (3,), generator=g2))
     assert torch.equal(a[0], b[0]) and torch.equal(a[1], b[1])
+
+
+def test_decoder_channels_sets_the_width_and_survives_a_checkpoint(tmp_path: Path) -> None:
+    from g2a.inference import model_from_checkpoint
+
+    narrow = build_model(3, decoder_channels=64)
+    widths = {module.out_channels for module in narrow.decoder.modules() if isinstance(module, torch.nn.Conv2d)}
+    assert 64 in widths and 256 not in widths
+    assert sum(p.numel() for p in narrow.parameters()) < sum(p.numel() for p in build_model(3).parameters())
+    config = {"model": {"encoder": "tu-mobilenetv3_small_100", "decoder_channels": 64}}
+    path = tmp_path / "N1.pt"
+    save_checkpoint(path, narrow.state_dict(), provenance(config=config, num_classes=3, classes=["a", "b", "c"]))
+    rebuilt, _ = model_from_checkpoint(path, torch.device("cpu"))
+    x = torch.rand(1, 3, 32, 48)
+    with torch.inference_mode():
+        assert torch.equal(rebuilt(x), narrow.eval()(x))
+    with pytest.raises(ConfigError, match="decoder_channels"):
+        build_model(3, decoder_channels=100)

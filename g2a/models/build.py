@@ -51,13 +51,14 @@ def _check_encoder(encoder: str) -> None:
     )
 
 
-def _construct(num_classes: int, encoder: str, encoder_weights: str | None, output_stride: int) -> nn.Module:
+def _construct(num_classes: int, encoder: str, encoder_weights: str | None, output_stride: int,
+               decoder_channels: int) -> nn.Module:
     # smp's timm-universal ('tu-') encoders take True for "timm's default pretrained weights" (the tag, e.g.
     # '.lamb_in1k', goes in the encoder name) and warn about any string
     weights: str | bool | None = True if encoder.startswith("tu-") and encoder_weights else encoder_weights
     try:
         return smp.DeepLabV3Plus(encoder_name=encoder, encoder_weights=weights, classes=num_classes,
-                                 encoder_output_stride=output_stride)
+                                 encoder_output_stride=output_stride, decoder_channels=decoder_channels)
     except OSError as error:  # no network / model hub unreachable (huggingface_hub errors are OSErrors)
         raise ConfigError(
             f"could not fetch encoder_weights {encoder_weights!r} for encoder {encoder!r} from the model hub "
@@ -74,7 +75,7 @@ def _construct(num_classes: int, encoder: str, encoder_weights: str | None, outp
 
 def build_model(num_classes: int, encoder: str = DEFAULT_ENCODER, encoder_weights: str | None = None,
                 output_stride: int = 16, weights_file: str | Path | None = None,
-                channels_last: bool = True) -> nn.Module:
+                channels_last: bool = True, decoder_channels: int = 256) -> nn.Module:
     """A DeepLabV3+ (smp) with `num_classes` outputs, on the CPU, in training mode.
 
     - encoder_weights=None (default) works offline (random init); "imagenet" etc. are fetched by smp
@@ -82,6 +83,8 @@ def build_model(num_classes: int, encoder: str = DEFAULT_ENCODER, encoder_weight
       default pretrained weights of that model (choose a tag in the name: 'tu-resnet50.a1_in1k').
     - weights_file: a local .safetensors or .pth/.pt state dict (or a g2a checkpoint) of the whole model or of
       the encoder only; see `load_weights`.
+    - decoder_channels: width of the ASPP and decoder (smp's and the paper's 256; the CPU default uses less:
+      that part does most of the arithmetic of a small encoder's model).
     - channels_last: store the weights in channels_last memory format (faster convolutions on CPU and GPU);
       `forward_padded` converts inputs to match.
     Call it through `forward_padded` for inputs whose sides are not multiples of the output stride.
@@ -91,8 +94,11 @@ def build_model(num_classes: int, encoder: str = DEFAULT_ENCODER, encoder_weight
     if output_stride not in OUTPUT_STRIDES:
         raise ConfigError(f"output_stride {output_stride} is not supported by DeepLabV3+ "
                           "(key model.output_stride)", fix="use 8 or 16")
+    if decoder_channels < 8 or decoder_channels % 8:
+        raise ConfigError(f"decoder_channels must be a multiple of 8 (at least 8), got {decoder_channels} "
+                          "(key model.decoder_channels)", fix="use e.g. 256 (the paper) or 128")
     _check_encoder(encoder)
-    model = _construct(num_classes, encoder, encoder_weights, output_stride)
+    model = _construct(num_classes, encoder, encoder_weights, output_stride, decoder_channels)
     if weights_file is not None:
         report = load_weights(model, weights_file)
         level = logging.WARNING if report.skipped else logging.INFO

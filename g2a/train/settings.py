@@ -21,6 +21,7 @@ class ModelSettings:
     encoder_weights: str | None = None  # None works offline; "imagenet" needs the network
     weights_file: str | None = None  # local state dict / safetensors (whole model or encoder)
     output_stride: int = 16
+    decoder_channels: int = 256  # DeepLabV3+ ASPP/decoder width (smp's default and the paper's: 256)
 
 
 @dataclass(frozen=True)

@@ -141,7 +141,8 @@ def _new_run(data: StageData, settings: StageSettings, model_settings: ModelSett
     torch.manual_seed(settings.seed)  # the same initial weights on every rank
     model = build_model(data.num_classes, encoder=model_settings.encoder,
                         encoder_weights=model_settings.encoder_weights,
-                        output_stride=model_settings.output_stride, weights_file=model_settings.weights_file)
+                        output_stride=model_settings.output_stride, weights_file=model_settings.weights_file,
+                        decoder_channels=model_settings.decoder_channels)
     if settings.init == "warm":
         if job.init_state is None:
             raise ValueError("init: warm needs the previous stage's checkpoint")
