@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.g2a-installed
 CONFIG ?= config/config.yaml
 
-.PHONY: env run test lint lock clean-env
+.PHONY: env run test lint lock readme clean-env
 
 env: $(STAMP)
 
@@ -30,6 +30,14 @@ test: env
 
 lint: env
 	$(BIN)/ruff check .
+
+# Refill the README's generated tables and figures from results/synth (after `make run` and the paper target).
+readme: env
+	$(BIN)/g2a readme README.md
+	cp results/synth/report/miou_vs_height.png docs/miou_vs_height.png
+	cp results/synth/paper/miou_vs_height.png docs/paper_miou_vs_height.png
+	cp results/synth/paper/progression.png docs/paper_progression.png
+	cp results/synth/paper/qualitative.png docs/paper_qualitative.png
 
 # Regenerate environment.lock from pyproject.toml (every runtime and test dependency, pinned).
 lock:

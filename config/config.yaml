@@ -1,6 +1,7 @@
 # g2a configuration. The embedded default is the synthetic AirSim-like street (`synth`);
 # `airsim` and `airs` describe the real data sets for users who bring them (see README, "Data").
-results: results          # every output goes under results/<dataset>/
+results: results          # every output goes under results/<dataset>/ (the workflow: always results/;
+                          # snakemake --directory DIR moves it; `g2a` commands run alone honour this key)
 device: auto              # auto (CUDA when present), cpu or cuda
 
 datasets:
@@ -91,7 +92,8 @@ train:                    # every stage N_i (Algorithm 1); override one stage un
   iterations: 150         # CPU default: 2 cores run the 10-height chain in under 30 minutes
   batch_labelled: 8       # (x, ŷ) from Ψ_i per iteration
   batch_unlabelled: 8     # x_i from U_i per iteration (MixView)
-  lr: 0.01
+  lr: 0.05                # CPU default: from random init, 0.05 learns what 0.01 misses in these short stages
+                          # (cars: Ground-only Car IoU at 2 m 0.40 against 0.03); the paper (pretrained): 0.01
   momentum: 0.9
   weight_decay: 1.0e-4
   poly_power: 0.9

@@ -12,6 +12,7 @@ model:
   output_stride: 16
 train:
   iterations: 75000
+  lr: 0.01
   batch_labelled: 8
   batch_unlabelled: 8
   init: scratch

@@ -124,6 +124,13 @@ def test_invalid_config_is_rejected_by_the_schema(tmp_path: Path) -> None:
     assert "lr" in result.stdout + result.stderr
 
 
+def test_results_elsewhere_is_refused_with_the_way_to_move_them(tmp_path: Path) -> None:
+    write_config(tmp_path, results="out")
+    result = snakemake(tmp_path, "-n", TARGET, check=False)
+    assert result.returncode != 0
+    assert "--directory" in result.stdout + result.stderr and not (tmp_path / "out").exists()
+
+
 def test_height_beyond_the_dataset_is_a_clear_error(finished_run: Path, tmp_path: Path) -> None:
     write_config(tmp_path)
     result = snakemake(tmp_path, "-n", "results/synth/eval_N7.csv", check=False)

@@ -27,6 +27,13 @@ def check_config_before_jobs():
         check_config(config, "the workflow config")
     except ConfigError as error:
         raise WorkflowError(str(error)) from None
+    if Path(config.get("results", "results")) != Path("results"):
+        # the rules' file patterns are literal results/... paths (Snakemake matches targets against them)
+        raise WorkflowError(
+            f"the workflow config: results is {config['results']!r}, but the workflow writes under results/ "
+            "of its working directory. Fix: leave `results: results` and run snakemake with "
+            "--directory DIR to put results/ (and data/) under DIR"
+        )
 
 
 check_config_before_jobs()
