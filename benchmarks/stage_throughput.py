@@ -139,5 +139,6 @@ def main() -> None:
           f"{args.frames} frames)")
     print(f"  without the model rebuild: {steady:7.1f} images/s   ratio {steady / infer:.2f}")
 
+
 if __name__ == "__main__":
     main()

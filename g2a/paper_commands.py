@@ -139,11 +139,11 @@ def _per_class(args: argparse.Namespace):
     try:
         summary = json.loads(Path(args.shares).read_text())
     except (OSError, json.JSONDecodeError) as error:
-        raise G2AError(f"{args.shares}: not a readable JSON summary ({error})",
+        raise G2AError(f"not a readable JSON summary ({error})", path=args.shares,
                        fix="give results/<dataset>/inspect/summary.json (g2a inspect --json)") from None
     shares = (summary.get("overall") or {}).get("class_shares")  # `g2a inspect --json`: over every height
     if not shares:
-        raise G2AError(f"{args.shares} has no overall.class_shares",
+        raise G2AError("no overall.class_shares in the summary", path=args.shares,
                        fix="give the summary JSON that `g2a inspect --json` writes")
     evals = {name: Path(p) for name, p in _pairs(args.eval, "--eval")}
     return per_class_table(evals, shares), None

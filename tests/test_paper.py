@@ -222,3 +222,23 @@ def test_qualitative_defaults_to_lowest_middle_and_top_height(plan: PaperPlan) -
     assert labels[0] == "2 m" and labels[-1] == "4 m" and len(labels) == 3
     assert json.dumps([str(p) for p in plan.outputs()]).count("paper/") == len(plan.outputs())
     assert np.all([p.parent == R / "paper" for p in plan.outputs()])
+
+
+
+@pytest.mark.parametrize(("summary", "message"), [
+    ("{not json", "not a readable JSON summary"),
+    (json.dumps({"class_shares": {"Road": 1.0}}), "no overall.class_shares"),  # not `g2a inspect --json`'s layout
+])
+def test_per_class_refuses_a_summary_without_overall_shares(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                            summary: str, message: str) -> None:
+    from g2a.cli import main
+
+    shares = tmp_path / "summary.json"
+    shares.write_text(summary)
+    go = write_eval(tmp_path / "go.csv", {2: 0.5})
+    out = tmp_path / "per_class.csv"
+    assert main(["paper", "per-class", "--eval", f"Ground-only={go}", "--shares", str(shares),
+                 "--csv", str(out)]) == 2
+    error = capsys.readouterr().err
+    assert message in error and str(shares) in error
+    assert not out.exists()

@@ -83,8 +83,7 @@ def build_model(num_classes: int, encoder: str = DEFAULT_ENCODER, encoder_weight
       default pretrained weights of that model (choose a tag in the name: 'tu-resnet50.a1_in1k').
     - weights_file: a local .safetensors or .pth/.pt state dict (or a g2a checkpoint) of the whole model or of
       the encoder only; see `load_weights`.
-    - decoder_channels: width of the ASPP and decoder (smp's and the paper's 256; the CPU default uses less:
-      that part does most of the arithmetic of a small encoder's model).
+    - decoder_channels: width of the ASPP and decoder (smp's and the paper's 256, also the CPU default).
     - channels_last: store the weights in channels_last memory format (faster convolutions on CPU and GPU);
       `forward_padded` converts inputs to match.
     Call it through `forward_padded` for inputs whose sides are not multiples of the output stride.
