@@ -27,8 +27,11 @@ def route_pose(params: StreetParams, k: int, height: float) -> Pose:
     x = ROUTE_START + STEP * k
     phase = params.route_phase
     lane = -(params.road_half - params.parking) / 2  # centre of the right driving lane
-    y = lane + 0.3 * np.sin(x / 23.0 + phase)
-    yaw = np.radians(7.0) * np.sin(x / 37.0 + 1.7 * phase)
+    # the position sways by +-1.9 m about a line 0.5 m left of the lane centre (parked cars, turns), and the
+    # heading by +-10 degrees: the kerbs reach the lowest image rows at a different height in each frame,
+    # not at one height for the whole route
+    y = lane + 0.5 + 1.9 * np.sin(x / 29.0 + phase)
+    yaw = np.radians(10.0) * np.sin(x / 37.0 + 1.7 * phase)
     return Pose(float(x), float(y), float(height), float(yaw))
 
 

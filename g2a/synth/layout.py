@@ -188,7 +188,9 @@ class TileBuilder:
         """Hedge, fence, wall or nothing along a plot's front, with an optional gap (driveway)."""
         kind = self.rng.choice(4, p=[0.50, 0.25, 0.12, 0.13])
         pieces = [(xa + 0.3, xb - 0.3)] if gap is None else [(xa + 0.3, gap[0]), (gap[1], xb - 0.3)]
-        height = {0: self.u(1.2, 5.5), 1: self.u(1.2, 3.2), 2: self.u(1.0, 3.5)}.get(int(kind), 0.0)
+        # hedges and board fences up to 5.5 m: the camera rises over their tops at every height, so fences
+        # fade out over 2-6 m instead of vanishing between 3 and 4 m
+        height = {0: self.u(1.2, 5.5), 1: self.u(1.2, 5.5), 2: self.u(1.0, 3.5)}.get(int(kind), 0.0)
         colour = (pal.vary(self.rng, pal.HEDGE, 0.12) if kind == 0 else pal.pick(self.rng, pal.FENCES)
                   if kind == 1 else pal.pick(self.rng, pal.WALLS))
         style = (self.u(0.15, 0.3), self.u(0.5, 0.8), 0.0, float(self.chance(0.3)))
@@ -241,7 +243,7 @@ class TileBuilder:
             wall = pal.pick(self.rng, pal.WALLS)
             self.out.box((dx0 - 0.3, s * gq, 0.0), (dx0 + drive_w + 0.3, s * (gq + 6.0), self.u(2.4, 4.5)),
                          BUILDING, wall, pal.pick(self.rng, pal.FLAT_ROOFS), tex=WALL, par=(9.0, 9.0, 0.0, 0.0))
-        elif self.chance(0.4):
+        elif self.chance(0.7):  # a car on the driveway, a few metres back from the street
             self.car(dx0 + drive_w / 2, s * (b + self.u(1.5, setback)), along_x=False)
         self._yard_plants(xa, xb, s, b, setback, depth)
         self._yard_items(xa, xb, s, b + setback + depth + 1.0)
@@ -256,7 +258,7 @@ class TileBuilder:
                          BUILDING, pal.pick(self.rng, pal.FENCES), pal.pick(self.rng, pal.ROOFS), tex=PLAIN)
         if self.chance(0.5):  # fence between plots
             style = (self.u(0.15, 0.3), self.u(0.5, 0.8), 1.0, float(self.chance(0.4)))
-            self.fence_y(xa + 0.1, s * (b + 1.0), s * HALF_Y, self.u(1.4, 2.8), pal.pick(self.rng, pal.FENCES), style)
+            self.fence_y(xa + 0.1, s * (b + 1.0), s * HALF_Y, self.u(1.4, 4.5), pal.pick(self.rng, pal.FENCES), style)
         self._bins(dx0 - 0.9, s, b)
 
     def _yard_plants(self, xa: float, xb: float, s: int, b: float, setback: float, depth: float) -> None:
@@ -343,7 +345,7 @@ class TileBuilder:
         style = (self.u(0.15, 0.25), 0.5, 0.0, 1.0)
         gate = self.u(xa + 1.0, xb - 5.0)
         fence_col = pal.pick(self.rng, pal.FENCES[2:])
-        height = self.u(1.6, 2.4)
+        height = self.u(1.8, 3.6)
         self.fence_x(xa + 0.2, gate, s * (b + 0.2), height, fence_col, style)
         self.fence_x(gate + 4.0, xb - 0.2, s * (b + 0.2), height, fence_col, style)
         rows = b + self.u(3.0, 8.0)
@@ -531,8 +533,9 @@ class TileBuilder:
 
     def _parked_cars(self, side_index: int, s: int, crossing: tuple[float, float] | None) -> None:
         # Few cars on the right (the camera's lane side, a couple of metres away: their roofs come into
-        # view between 1.5 and 3 m and would dominate the change over the lowest heights), more across.
-        if not self.chance(0.2 if s < 0 else 0.6):
+        # view between 1.5 and 3 m and would dominate the change over the lowest heights), more across;
+        # most cars stand on driveways, farther back, where the roofs come into view more gradually.
+        if not self.chance(0.2 if s < 0 else 0.35):
             return
         q = self.p.road_half - self.p.parking / 2 - 0.1
         x = self.x0 + self.u(0.0, 6.0)

@@ -148,7 +148,17 @@ def _car(out: np.ndarray, prims: Primitives, obj: np.ndarray, p: np.ndarray, n: 
         block[glass] = np.asarray((0.09, 0.11, 0.14)) + 0.1 * z[glass, None]
         out[cabin] = block
     cabin_top = (tex == CAR_CABIN) & ~side
-    out[cabin_top] *= 0.92
+    if cabin_top.any():
+        g = prims.geom[obj[cabin_top]]
+        along_x = (g[:, 3] - g[:, 0]) >= (g[:, 4] - g[:, 1])
+        t = np.where(along_x, (p[cabin_top, 0] - g[:, 0]) / (g[:, 3] - g[:, 0]),
+                     (p[cabin_top, 1] - g[:, 1]) / (g[:, 4] - g[:, 1]))
+        # the sloped windscreen and rear window, seen from above: glass bands at both ends of the roof,
+        # so a car from a drone shows the same glass-over-paint cues as from the side at 1 m
+        glass = (t < 0.24) | (t > 0.80)
+        block = out[cabin_top] * 0.92
+        block[glass] = np.asarray((0.09, 0.11, 0.14)) + 0.08 * np.abs(t[glass, None] - 0.5)
+        out[cabin_top] = block
 
 
 def _roof(out: np.ndarray, p: np.ndarray, n: np.ndarray, sel: np.ndarray) -> None:
