@@ -224,7 +224,6 @@ def test_qualitative_defaults_to_lowest_middle_and_top_height(plan: PaperPlan) -
     assert np.all([p.parent == R / "paper" for p in plan.outputs()])
 
 
-
 @pytest.mark.parametrize(("summary", "message"), [
     ("{not json", "not a readable JSON summary"),
     (json.dumps({"class_shares": {"Road": 1.0}}), "no overall.class_shares"),  # not `g2a inspect --json`'s layout

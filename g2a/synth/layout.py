@@ -534,7 +534,7 @@ class TileBuilder:
     def _parked_cars(self, side_index: int, s: int, crossing: tuple[float, float] | None) -> None:
         # Few cars on the right (the camera's lane side, a couple of metres away: their roofs come into
         # view between 1.5 and 3 m and would dominate the change over the lowest heights), more across;
-        # most cars stand on driveways, farther back, where the roofs come into view more gradually.
+        # more stand on driveways, farther back, where the roofs come into view more gradually.
         if not self.chance(0.2 if s < 0 else 0.35):
             return
         q = self.p.road_half - self.p.parking / 2 - 0.1

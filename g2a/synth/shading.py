@@ -24,6 +24,8 @@ from g2a.synth.geometry import (
 )
 from g2a.synth.noise import sample
 
+CAR_GLASS = np.asarray((0.09, 0.11, 0.14))  # tinted car windows, from the side and from above
+
 AMBIENT, SKYLIGHT, DIRECT = 0.50, 0.12, 0.62
 
 
@@ -145,7 +147,7 @@ def _car(out: np.ndarray, prims: Primitives, obj: np.ndarray, p: np.ndarray, n: 
         z = (p[cabin, 2] - g[:, 2]) / (g[:, 5] - g[:, 2])
         glass = z < 0.88
         block = out[cabin]
-        block[glass] = np.asarray((0.09, 0.11, 0.14)) + 0.1 * z[glass, None]
+        block[glass] = CAR_GLASS + 0.1 * z[glass, None]
         out[cabin] = block
     cabin_top = (tex == CAR_CABIN) & ~side
     if cabin_top.any():
@@ -157,7 +159,7 @@ def _car(out: np.ndarray, prims: Primitives, obj: np.ndarray, p: np.ndarray, n: 
         # so a car from a drone shows the same glass-over-paint cues as from the side at 1 m
         glass = (t < 0.24) | (t > 0.80)
         block = out[cabin_top] * 0.92
-        block[glass] = np.asarray((0.09, 0.11, 0.14)) + 0.08 * np.abs(t[glass, None] - 0.5)
+        block[glass] = CAR_GLASS + 0.08 * np.abs(t[glass, None] - 0.5)
         out[cabin_top] = block
 
 
