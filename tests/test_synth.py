@@ -16,8 +16,10 @@ from g2a.data.spec import DatasetSpec, dataset_from_config
 from g2a.errors import ConfigError, DataError
 from g2a.synth import SynthOptions, generate
 from g2a.synth import writer as synth_writer
+from g2a.synth.camera import route_pose
 from g2a.synth.classes import CLASS_NAMES, NUM_CLASSES, SKY, TARGET_SHARES
 from g2a.synth.sample import class_shares, route_labels
+from g2a.synth.world import World
 
 REPO = Path(__file__).resolve().parents[1]
 SMALL = (48, 80)
@@ -187,6 +189,17 @@ def test_every_class_present_and_shares_near_the_paper() -> None:
     for name in largest:
         share = overall[CLASS_NAMES.index(name)]
         assert TARGET_SHARES[name] / 2 <= share <= TARGET_SHARES[name] * 2, (name, share)
+
+
+@pytest.mark.parametrize("world_id", [synth_writer.TRAIN_WORLD, synth_writer.TEST_WORLD])
+def test_the_camera_never_flies_into_an_object(world_id: int) -> None:
+    world = World(0, world_id)
+    for k in range(0, 240, 2):
+        for h in HEIGHTS:
+            pose = route_pose(world.params, k, h)
+            prims, _, _ = world.prims_between(pose.x - 1.0, pose.x + 1.0)
+            inside = prims.contains((pose.x, pose.y, pose.z))
+            assert not inside.any(), (k, h, [CLASS_NAMES[c] for c in prims.cls[inside]])
 
 
 def test_view_changes_with_height() -> None:

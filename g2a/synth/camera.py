@@ -12,6 +12,12 @@ HFOV_DEG = 90.0
 PITCH_DEG = 10.0  # downward, the same at every height
 STEP = 1.5  # metres between consecutive frames along the route
 ROUTE_START = 15.0
+# The route sways by +-ROUTE_SWAY m about a line ROUTE_OFFSET m left of the right lane's centre (parked cars,
+# turns), and the heading by +-ROUTE_YAW_DEG: the kerbs reach the lowest image rows at a different height in
+# each frame, not at one height for the whole route.
+ROUTE_SWAY = 1.9
+ROUTE_OFFSET = 0.5
+ROUTE_YAW_DEG = 10.0
 
 
 @dataclass(frozen=True)
@@ -26,13 +32,20 @@ def route_pose(params: StreetParams, k: int, height: float) -> Pose:
     """Pose of frame k at `height`: x, y and yaw depend on k only, so every height shares the route."""
     x = ROUTE_START + STEP * k
     phase = params.route_phase
-    lane = -(params.road_half - params.parking) / 2  # centre of the right driving lane
-    # the position sways by +-1.9 m about a line 0.5 m left of the lane centre (parked cars, turns), and the
-    # heading by +-10 degrees: the kerbs reach the lowest image rows at a different height in each frame,
-    # not at one height for the whole route
-    y = lane + 0.5 + 1.9 * np.sin(x / 29.0 + phase)
-    yaw = np.radians(10.0) * np.sin(x / 37.0 + 1.7 * phase)
+    y = route_centre(params) + ROUTE_SWAY * np.sin(x / 29.0 + phase)
+    yaw = np.radians(ROUTE_YAW_DEG) * np.sin(x / 37.0 + 1.7 * phase)
     return Pose(float(x), float(y), float(height), float(yaw))
+
+
+def route_centre(params: StreetParams) -> float:
+    """The y the route sways about: ROUTE_OFFSET left of the centre of the right driving lane."""
+    return -(params.road_half - params.parking) / 2 + ROUTE_OFFSET
+
+
+def route_band(params: StreetParams) -> tuple[float, float]:
+    """The lowest and highest y the route reaches (objects over the road must keep clear of it)."""
+    centre = route_centre(params)
+    return centre - ROUTE_SWAY, centre + ROUTE_SWAY
 
 
 class Camera:

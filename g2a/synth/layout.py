@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from g2a.synth import palette as pal
+from g2a.synth.camera import route_band
 from g2a.synth.classes import BUILDING, CAR, FENCE, GROUND, OTHERS, PLANT, POLE, ROAD
 from g2a.synth.geometry import (
     BARK,
@@ -32,6 +33,7 @@ from g2a.synth.geometry import (
 from g2a.synth.street import HALF_Y, NX, NY, RES, TILE, StreetParams
 
 SIDES = (-1, 1)
+CROWN_CLEARANCE = 0.8  # metres between a street tree's crown and the route's lateral band
 
 
 @dataclass
@@ -403,8 +405,9 @@ class TileBuilder:
             bottom = self.u(1.8, 5.0) if small else self.u(2.0, 10.0)
             crown_h = self.u(2.5, 4.5) if small else self.u(3.5, 8.0)
             radius = self.u(1.5, 2.8) if small else self.u(2.2, 4.8)
-        if street:
-            radius = min(radius, abs(y) - 2.6)
+        if street:  # the crown keeps clear of the route: the camera never flies into a tree
+            low, high = route_band(self.p)
+            radius = min(radius, ((y - high if y > 0 else low - y) - CROWN_CLEARANCE) / 1.15)  # ry <= 1.15 r
         leaf = pal.pick(self.rng, pal.LEAVES, pal.LEAF_WEIGHTS, 0.10)
         trunk_r = float(np.clip(radius * 0.08, 0.1, 0.35))
         self.out.cylinder(x, y, trunk_r, 0.0, bottom + 0.3 * crown_h, PLANT, pal.vary(self.rng, pal.BARK_BROWN),
