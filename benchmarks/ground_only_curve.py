@@ -2,11 +2,13 @@
 flight height, print the mIoU per height, the relative steps between neighbouring heights and the
 2 -> 10 m drop (the requirement: a steady fall of at least 30 %, every step under 10 %).
 
-Runs the CLI end to end in a work folder: `g2a synth` (into <work>/data), `g2a prepare` (stores),
-`g2a train --stage N1` on car00 (no unlabelled loss), `g2a eval` on uav02..uav10.
-About 6-7 minutes on 2 idle cores at the defaults (200 frames per height, 96x160, 800 iterations).
+Runs the CLI end to end in a work folder per world: `g2a synth` (into <work>/seed<s>/data), `g2a prepare`
+(stores), `g2a train --stage N1` on car00 (no unlabelled loss), `g2a eval` on uav02..uav10.
+`--seeds 0 1 2` draws several worlds (synth.seed), so that one world's luck is not the measure: it prints
+each world's curve, then the curves side by side with their mean and the largest step of each.
+About 6 minutes per world on 2 idle cores at the defaults (200 frames per height, 96x160, 800 iterations).
 
-Example: python benchmarks/ground_only_curve.py --work /tmp/gocurve --threads 2
+Example: python benchmarks/ground_only_curve.py --work /tmp/gocurve --threads 2 --seeds 0 1 2
 """
 
 from __future__ import annotations
@@ -33,33 +35,38 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--frames", type=int, default=200, help="frames per height (default: %(default)s)")
     parser.add_argument("--iterations", type=int, default=800)
     parser.add_argument("--threads", type=int, default=2)
-    parser.add_argument("--seed", type=int, default=None, help="override synth.seed")
-    parser.add_argument("--keep-data", action="store_true", help="reuse <work>/data and its stores if present")
+    parser.add_argument("--seeds", type=int, nargs="+", default=None,
+                        help="synth.seed of each world to draw (default: the config's)")
+    parser.add_argument("--keep-data", action="store_true", help="reuse a world's data and stores if present")
     return parser.parse_args()
 
 
-def run(cmd: list[str]) -> None:
+def run(cmd: list[object]) -> None:
+    """Run a CLI command from the repository root, echoing it and its wall time."""
     t0 = time.perf_counter()
     print("$", " ".join(str(c) for c in cmd), flush=True)
     subprocess.run([str(c) for c in cmd], check=True, cwd=REPO)
     print(f"  ({time.perf_counter() - t0:.0f} s)", flush=True)
 
 
-def main() -> None:
-    args = parse_args()
-    work = args.work
-    work.mkdir(parents=True, exist_ok=True)
+def world_config(args: argparse.Namespace, work: Path, seed: int) -> Path:
+    """Write the config of one world's run (its data root, frame count and seed) into `work`."""
     config = yaml.safe_load(args.config.read_text())
     entry = config["datasets"]["synth"]
     entry["root"] = str(work / "data")
-    entry["synth"]["frames_per_height"] = args.frames
-    entry["synth"]["test_frames"] = 0
-    entry["synth"]["workers"] = args.threads
-    if args.seed is not None:
-        entry["synth"]["seed"] = args.seed
+    entry["synth"].update(frames_per_height=args.frames, test_frames=0, workers=args.threads, seed=seed)
     entry.pop("test", None)
-    cfg = work / "config.yaml"
-    cfg.write_text(yaml.safe_dump(config, sort_keys=False))
+    path = work / "config.yaml"
+    path.write_text(yaml.safe_dump(config, sort_keys=False))
+    return path
+
+
+def ground_only_curve(args: argparse.Namespace, seed: int) -> list[dict[str, str]]:
+    """Draw world `seed`, train N1 on its 1 m frames and return the eval rows of every flight height."""
+    work = args.work / f"seed{seed}"
+    work.mkdir(parents=True, exist_ok=True)
+    cfg = world_config(args, work, seed)
+    entry = yaml.safe_load(cfg.read_text())["datasets"]["synth"]
     heights = [h for h in entry["heights"] if h["height"] > 1]
     ground = next(h for h in entry["heights"] if h["height"] == 1)["sequence"]
     stores = work / "frames"
@@ -75,7 +82,7 @@ def main() -> None:
     settings = json.dumps({"unlabelled_loss": "none", "init": "scratch", "iterations": args.iterations})
     run(G2A + ["train", "--config", cfg, "--stage", "N1", "--labelled", stores / f"{ground}.h5", "--settings",
                settings, "--out", checkpoint, "--threads", args.threads, "--device", "cpu", "--no-progress"])
-    targets = []
+    targets: list[object] = []
     for h in heights:
         targets += ["--target", f"{h['sequence']}:{h['height']}:{stores / (h['sequence'] + '.h5')}"]
     out = work / "eval_N1.csv"
@@ -83,9 +90,28 @@ def main() -> None:
                args.threads, "--device", "cpu", "--no-progress"])
     rows = list(csv.DictReader(line for line in out.read_text().splitlines() if not line.startswith("#")))
     rows.sort(key=lambda r: float(r["height"]))
-    print(f"\nGround-only (N1 on {ground}, {args.iterations} it, {args.frames} frames/height), "
+    print(f"\nGround-only, world seed {seed} (N1 on {ground}, {args.iterations} it, {args.frames} frames/height), "
           f"total {time.perf_counter() - t0:.0f} s")
     print("class shares:", ", ".join(f"{k} {v:.3f}" for k, v in summary["class_shares"].items()))
+    print_world(rows)
+    return rows
+
+
+def steps_of(mious: list[float]) -> list[float]:
+    """Relative change from each height to the next."""
+    return [mious[i] / mious[i - 1] - 1 for i in range(1, len(mious))]
+
+
+def verdict(mious: list[float]) -> str:
+    """The 2 -> 10 m drop, the range of the steps and whether the requirement holds."""
+    steps = steps_of(mious)
+    return (f"{mious[0]:.3f} -> {mious[-1]:.3f} ({mious[-1] / mious[0] - 1:+.1%}); "
+            f"steps {min(steps):+.1%} .. {max(steps):+.1%}; monotone: {all(s < 0 for s in steps)}; "
+            f"all |step| < 10%: {all(abs(s) < 0.10 for s in steps)}")
+
+
+def print_world(rows: list[dict[str, str]]) -> None:
+    """One world's curve with the IoU of every class."""
     iou_cols = [c for c in rows[0] if c.startswith("iou_")]
     print("height   mIoU    step  | " + " ".join(f"{c[4:9]:>6}" for c in iou_cols))
     mious = [float(r["miou"]) for r in rows]
@@ -93,10 +119,33 @@ def main() -> None:
         step = "" if i == 0 else f"{mious[i] / mious[i - 1] - 1:+.1%}"
         print(f"{float(r['height']):5.0f}   {mious[i]:.3f}  {step:>6} | "
               + " ".join(f"{float(r[c]):6.3f}" for c in iou_cols))
-    steps = [mious[i] / mious[i - 1] - 1 for i in range(1, len(mious))]
-    print(f"2 -> 10 m: {mious[0]:.3f} -> {mious[-1]:.3f} ({mious[-1] / mious[0] - 1:+.1%}); "
-          f"steps {min(steps):+.1%} .. {max(steps):+.1%}; "
-          f"monotone: {all(s < 0 for s in steps)}; all |step| < 10%: {all(abs(s) < 0.10 for s in steps)}")
+    print("2 -> 10 m:", verdict(mious))
+
+
+def print_worlds(curves: dict[int, list[dict[str, str]]]) -> None:
+    """The worlds' curves side by side, their mean curve and the steps of each."""
+    seeds = list(curves)
+    heights = [float(r["height"]) for r in curves[seeds[0]]]
+    mious = {s: [float(r["miou"]) for r in rows] for s, rows in curves.items()}
+    mean = [sum(mious[s][i] for s in seeds) / len(seeds) for i in range(len(heights))]
+    print(f"\nGround-only over {len(seeds)} worlds (synth.seed {', '.join(map(str, seeds))})")
+    print("height " + " ".join(f" seed{s:<3}" for s in seeds) + "    mean   step of the mean")
+    for i, h in enumerate(heights):
+        step = "" if i == 0 else f"{mean[i] / mean[i - 1] - 1:+.1%}"
+        print(f"{h:5.0f}  " + " ".join(f"{mious[s][i]:8.3f}" for s in seeds) + f"  {mean[i]:6.3f}  {step:>7}")
+    for s in seeds:
+        print(f"seed {s}: " + " ".join(f"{v:+.1%}" for v in steps_of(mious[s])) + f"  |  {verdict(mious[s])}")
+    print("mean:  ", verdict(mean))
+
+
+def main() -> None:
+    args = parse_args()
+    seeds = args.seeds
+    if seeds is None:
+        seeds = [int(yaml.safe_load(args.config.read_text())["datasets"]["synth"]["synth"]["seed"])]
+    curves = {seed: ground_only_curve(args, seed) for seed in seeds}
+    if len(curves) > 1:
+        print_worlds(curves)
 
 
 if __name__ == "__main__":
