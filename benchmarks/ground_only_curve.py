@@ -38,6 +38,7 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--seeds", type=int, nargs="+", default=None,
                         help="synth.seed of each world to draw (default: the config's)")
     parser.add_argument("--keep-data", action="store_true", help="reuse a world's data and stores if present")
+    parser.add_argument("--csv", type=Path, default=None, help="also write every world's eval rows here")
     return parser.parse_args()
 
 
@@ -138,6 +139,17 @@ def print_worlds(curves: dict[int, list[dict[str, str]]]) -> None:
     print("mean:  ", verdict(mean))
 
 
+def write_csv(path: Path, curves: dict[int, list[dict[str, str]]]) -> None:
+    """Every world's eval rows, with the world's seed in front."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fields = ["synth_seed", *next(iter(curves.values()))[0]]
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=fields)
+        writer.writeheader()
+        for seed, rows in curves.items():
+            writer.writerows({"synth_seed": seed, **row} for row in rows)
+
+
 def main() -> None:
     args = parse_args()
     seeds = args.seeds
@@ -146,6 +158,9 @@ def main() -> None:
     curves = {seed: ground_only_curve(args, seed) for seed in seeds}
     if len(curves) > 1:
         print_worlds(curves)
+    if args.csv is not None:
+        write_csv(args.csv, curves)
+        print(f"wrote {args.csv}")
 
 
 if __name__ == "__main__":
