@@ -50,8 +50,9 @@ def run(cmd: list[object]) -> None:
     print(f"  ({time.perf_counter() - t0:.0f} s)", flush=True)
 
 
-def world_config(args: argparse.Namespace, work: Path, seed: int) -> Path:
-    """Write the config of one world's run (its data root, frame count and seed) into `work`."""
+def world_config(args: argparse.Namespace, work: Path, seed: int) -> tuple[Path, dict]:
+    """Write the config of one world's run (its data root, frame count and seed) into `work`; return its
+    path and the data set's entry."""
     config = yaml.safe_load(args.config.read_text())
     entry = config["datasets"]["synth"]
     entry["root"] = str(work / "data")
@@ -59,15 +60,14 @@ def world_config(args: argparse.Namespace, work: Path, seed: int) -> Path:
     entry.pop("test", None)
     path = work / "config.yaml"
     path.write_text(yaml.safe_dump(config, sort_keys=False))
-    return path
+    return path, entry
 
 
 def ground_only_curve(args: argparse.Namespace, seed: int) -> list[dict[str, str]]:
     """Draw world `seed`, train N1 on its 1 m frames and return the eval rows of every flight height."""
     work = args.work / f"seed{seed}"
     work.mkdir(parents=True, exist_ok=True)
-    cfg = world_config(args, work, seed)
-    entry = yaml.safe_load(cfg.read_text())["datasets"]["synth"]
+    cfg, entry = world_config(args, work, seed)
     heights = [h for h in entry["heights"] if h["height"] > 1]
     ground = next(h for h in entry["heights"] if h["height"] == 1)["sequence"]
     stores = work / "frames"
@@ -116,9 +116,9 @@ def print_world(rows: list[dict[str, str]]) -> None:
     iou_cols = [c for c in rows[0] if c.startswith("iou_")]
     print("height   mIoU    step  | " + " ".join(f"{c[4:9]:>6}" for c in iou_cols))
     mious = [float(r["miou"]) for r in rows]
+    steps = ["", *(f"{v:+.1%}" for v in steps_of(mious))]
     for i, r in enumerate(rows):
-        step = "" if i == 0 else f"{mious[i] / mious[i - 1] - 1:+.1%}"
-        print(f"{float(r['height']):5.0f}   {mious[i]:.3f}  {step:>6} | "
+        print(f"{float(r['height']):5.0f}   {mious[i]:.3f}  {steps[i]:>6} | "
               + " ".join(f"{float(r[c]):6.3f}" for c in iou_cols))
     print("2 -> 10 m:", verdict(mious))
 
@@ -131,9 +131,9 @@ def print_worlds(curves: dict[int, list[dict[str, str]]]) -> None:
     mean = [sum(mious[s][i] for s in seeds) / len(seeds) for i in range(len(heights))]
     print(f"\nGround-only over {len(seeds)} worlds (synth.seed {', '.join(map(str, seeds))})")
     print("height " + " ".join(f" seed{s:<3}" for s in seeds) + "    mean   step of the mean")
+    steps = ["", *(f"{v:+.1%}" for v in steps_of(mean))]
     for i, h in enumerate(heights):
-        step = "" if i == 0 else f"{mean[i] / mean[i - 1] - 1:+.1%}"
-        print(f"{h:5.0f}  " + " ".join(f"{mious[s][i]:8.3f}" for s in seeds) + f"  {mean[i]:6.3f}  {step:>7}")
+        print(f"{h:5.0f}  " + " ".join(f"{mious[s][i]:8.3f}" for s in seeds) + f"  {mean[i]:6.3f}  {steps[i]:>7}")
     for s in seeds:
         print(f"seed {s}: " + " ".join(f"{v:+.1%}" for v in steps_of(mious[s])) + f"  |  {verdict(mious[s])}")
     print("mean:  ", verdict(mean))

@@ -18,6 +18,7 @@ from g2a.synth import SynthOptions, generate
 from g2a.synth import writer as synth_writer
 from g2a.synth.camera import route_pose
 from g2a.synth.classes import CLASS_NAMES, NUM_CLASSES, SKY, TARGET_SHARES
+from g2a.synth.geometry import PrimitiveList
 from g2a.synth.sample import class_shares, route_labels
 from g2a.synth.world import World
 
@@ -189,6 +190,21 @@ def test_every_class_present_and_shares_near_the_paper() -> None:
     for name in largest:
         share = overall[CLASS_NAMES.index(name)]
         assert TARGET_SHARES[name] / 2 <= share <= TARGET_SHARES[name] * 2, (name, share)
+
+
+@pytest.mark.parametrize(("point", "expected"), [
+    ((0.5, 0.5, 0.5), [True, False, False]),    # inside the box only
+    ((3.0, 0.4, 1.0), [False, True, False]),    # inside the cylinder
+    ((3.0, 0.9, 1.0), [False, False, False]),   # in the cylinder's bounding box, outside its radius
+    ((6.0, 0.0, 1.9), [False, False, True]),    # inside the ellipsoid, near its top
+    ((6.9, 0.9, 1.0), [False, False, False]),   # in the ellipsoid's bounding box, outside it
+])
+def test_primitives_contains_each_kind(point: tuple[float, float, float], expected: list[bool]) -> None:
+    prims = PrimitiveList()
+    prims.box((0.0, 0.0, 0.0), (1.0, 1.0, 1.0), 0, (0.5, 0.5, 0.5))
+    prims.cylinder(3.0, 0.0, 0.5, 0.0, 2.0, 0, (0.5, 0.5, 0.5))
+    prims.ellipsoid((6.0, 0.0, 1.0), (1.0, 1.0, 1.0), 0, (0.5, 0.5, 0.5))
+    assert prims.freeze().contains(point).tolist() == expected
 
 
 @pytest.mark.parametrize("world_id", [synth_writer.TRAIN_WORLD, synth_writer.TEST_WORLD])

@@ -55,13 +55,13 @@ class Primitives:
 
     def contains(self, point: tuple[float, float, float]) -> np.ndarray:
         """Which primitives hold `point` (N bools): a camera there would see the inside of an object."""
-        g, (x, y, z) = self.geom, point
-        box = ((g[:, 0] <= x) & (x <= g[:, 3]) & (g[:, 1] <= y) & (y <= g[:, 4])
-               & (g[:, 2] <= z) & (z <= g[:, 5]))
-        cyl = ((x - g[:, 0]) ** 2 + (y - g[:, 1]) ** 2 <= g[:, 3] ** 2) & (g[:, 2] <= z) & (z <= g[:, 5])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ell = ((x - g[:, 0]) / g[:, 3]) ** 2 + ((y - g[:, 1]) / g[:, 4]) ** 2 + ((z - g[:, 2]) / g[:, 5]) ** 2 <= 1
-        return np.where(self.kind == BOX, box, np.where(self.kind == CYLINDER, cyl, ell))
+        g, p = self.geom, np.asarray(point, np.float64)
+        lo, hi = self.bounds()
+        inside = np.all((lo <= p) & (p <= hi), axis=1)  # exact for boxes, a prefilter for the rest
+        cyl, ell = self.kind == CYLINDER, self.kind == ELLIPSOID
+        inside[cyl] &= ((p[:2] - g[cyl, :2]) ** 2).sum(1) <= g[cyl, 3] ** 2
+        inside[ell] &= (((p - g[ell, :3]) / g[ell, 3:]) ** 2).sum(1) <= 1.0
+        return inside
 
 
 class PrimitiveList:

@@ -34,6 +34,7 @@ from g2a.synth.street import HALF_Y, NX, NY, RES, TILE, StreetParams
 
 SIDES = (-1, 1)
 CROWN_CLEARANCE = 0.8  # metres between a street tree's crown and the route's lateral band
+CROWN_STRETCH = (0.85, 1.15)  # a crown's y radius over its x radius
 
 
 @dataclass
@@ -407,13 +408,14 @@ class TileBuilder:
             radius = self.u(1.5, 2.8) if small else self.u(2.2, 4.8)
         if street:  # the crown keeps clear of the route: the camera never flies into a tree
             low, high = route_band(self.p)
-            radius = min(radius, ((y - high if y > 0 else low - y) - CROWN_CLEARANCE) / 1.15)  # ry <= 1.15 r
+            gap = (y - high if y > 0 else low - y) - CROWN_CLEARANCE
+            radius = min(radius, gap / CROWN_STRETCH[1])
         leaf = pal.pick(self.rng, pal.LEAVES, pal.LEAF_WEIGHTS, 0.10)
         trunk_r = float(np.clip(radius * 0.08, 0.1, 0.35))
         self.out.cylinder(x, y, trunk_r, 0.0, bottom + 0.3 * crown_h, PLANT, pal.vary(self.rng, pal.BARK_BROWN),
                           tex=BARK)
         cz = bottom + crown_h / 2
-        self.out.ellipsoid((x, y, cz), (radius, radius * self.u(0.85, 1.15), crown_h / 2), PLANT, leaf, tex=LEAF,
+        self.out.ellipsoid((x, y, cz), (radius, radius * self.u(*CROWN_STRETCH), crown_h / 2), PLANT, leaf, tex=LEAF,
                            par=(self.u(0, 100), 0.0, 0.0, 0.0))
         if self.chance(0.4):
             r2 = radius * self.u(0.5, 0.75)
