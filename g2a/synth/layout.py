@@ -107,6 +107,9 @@ class TileBuilder:
 
     # --- helpers --------------------------------------------------------------------------------------
     def u(self, a: float, b: float) -> float:
+        """A uniform draw from [a, b]; their midpoint where a plot is too narrow for the margins asked (b < a)."""
+        if b < a:
+            return (a + b) / 2
         return float(self.rng.uniform(a, b))
 
     def chance(self, p: float) -> bool:
@@ -191,9 +194,9 @@ class TileBuilder:
         """Hedge, fence, wall or nothing along a plot's front, with an optional gap (driveway)."""
         kind = self.rng.choice(4, p=[0.50, 0.25, 0.12, 0.13])
         pieces = [(xa + 0.3, xb - 0.3)] if gap is None else [(xa + 0.3, gap[0]), (gap[1], xb - 0.3)]
-        # hedges and board fences up to 5.5 m: the camera rises over their tops at every height, so fences
-        # fade out over 2-6 m instead of vanishing between 3 and 4 m
-        height = {0: self.u(1.2, 5.5), 1: self.u(1.2, 5.5), 2: self.u(1.0, 3.5)}.get(int(kind), 0.0)
+        # hedges, board fences and walls up to 5-5.5 m: the camera rises over their tops at every height, so
+        # fences fade out over 2-6 m instead of vanishing between 3 and 4 m
+        height = {0: self.u(1.2, 5.5), 1: self.u(1.2, 5.5), 2: self.u(1.0, 5.0)}.get(int(kind), 0.0)
         colour = (pal.vary(self.rng, pal.HEDGE, 0.12) if kind == 0 else pal.pick(self.rng, pal.FENCES)
                   if kind == 1 else pal.pick(self.rng, pal.WALLS))
         style = (self.u(0.15, 0.3), self.u(0.5, 0.8), 0.0, float(self.chance(0.3)))
@@ -348,7 +351,7 @@ class TileBuilder:
         style = (self.u(0.15, 0.25), 0.5, 0.0, 1.0)
         gate = self.u(xa + 1.0, xb - 5.0)
         fence_col = pal.pick(self.rng, pal.FENCES[2:])
-        height = self.u(1.8, 3.6)
+        height = self.u(1.8, 5.0)  # a lot's fence: up to 5 m, like the plots' boundaries
         self.fence_x(xa + 0.2, gate, s * (b + 0.2), height, fence_col, style)
         self.fence_x(gate + 4.0, xb - 0.2, s * (b + 0.2), height, fence_col, style)
         rows = b + self.u(3.0, 8.0)
@@ -429,8 +432,9 @@ class TileBuilder:
                            pal.vary(self.rng, pal.HEDGE, 0.15), tex=LEAF, par=(self.u(0, 100), 0.0, 0.0, 0.0))
 
     def car(self, x: float, y: float, along_x: bool = True) -> None:
-        """A parked car centred at (x, y): body and cabin boxes; sometimes a van or a truck."""
-        kind = int(self.rng.choice(4, p=[0.55, 0.22, 0.15, 0.08]))
+        """A parked car centred at (x, y): body and cabin boxes; a third are vans or trucks (2.1-3.5 m tall),
+        whose sides stay in view above the height where a car's roof takes over."""
+        kind = int(self.rng.choice(4, p=[0.45, 0.22, 0.18, 0.15]))
         length, width, body_h, cab_h, cab_frac = (
             (self.u(4.1, 4.8), self.u(1.72, 1.9), self.u(0.75, 0.9), self.u(0.5, 0.6), 0.55),
             (self.u(4.4, 4.9), self.u(1.8, 1.95), self.u(0.95, 1.05), self.u(0.65, 0.75), 0.62),
@@ -489,7 +493,7 @@ class TileBuilder:
     def _verge_hedge(self, side_index: int, s: int, crossing: tuple[float, float] | None) -> None:
         """A clipped hedge along the verge, with gaps: it hides the sidewalk and yards at low heights."""
         q = self.p.road_half + 0.45
-        height, depth = self.u(1.0, 3.0), self.u(0.6, 0.9)
+        height, depth = self.u(1.0, 5.0), self.u(0.6, 0.9)
         colour = pal.vary(self.rng, pal.HEDGE, 0.1)
         for xa, xb in self._segments(crossing, side_index):
             x = xa + 1.0
@@ -530,8 +534,9 @@ class TileBuilder:
             self.out.cylinder(x, s * q, 0.16, 0.0, 0.7, OTHERS, pal.pick(self.rng, pal.OTHERS[3:5]))
         elif kind == 2:
             self.out.cylinder(x, s * q, 0.3, 0.0, 0.95, OTHERS, pal.pick(self.rng, pal.OTHERS[:3]))
-        elif kind == 3:  # bus shelter
-            self.out.box((x, s * (q + 0.2), 0.0), (x + 3.5, s * (q + 1.6), 2.5), OTHERS, (0.55, 0.62, 0.65),
+        elif kind == 3:  # bus shelter or kiosk, its roof at 2.4-4 m (not all at one height the camera passes)
+            top = self.u(2.4, 4.0)
+            self.out.box((x, s * (q + 0.2), 0.0), (x + 3.5, s * (q + 1.6), top), OTHERS, (0.55, 0.62, 0.65),
                          (0.35, 0.36, 0.38), tex=GLASS)
         else:  # electrical cabinet
             self.out.box((x, s * q, 0.0), (x + 0.9, s * (q + 0.5), 1.3), OTHERS, pal.pick(self.rng, pal.METAL))
@@ -540,7 +545,9 @@ class TileBuilder:
         # Few cars on the right (the camera's lane side, a couple of metres away: their roofs come into
         # view between 1.5 and 3 m and would dominate the change over the lowest heights), more across;
         # more stand on driveways, farther back, where the roofs come into view more gradually.
-        if not self.chance(0.2 if s < 0 else 0.35):
+        # (Measured by benchmarks/ground_only_curve.py: these shares and the heights of hedges, fences, walls,
+        # shelters and vans keep every Ground-only step of the default street under 10 %.)
+        if not self.chance(0.12 if s < 0 else 0.45):
             return
         q = self.p.road_half - self.p.parking / 2 - 0.1
         x = self.x0 + self.u(0.0, 6.0)
