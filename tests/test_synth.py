@@ -19,6 +19,7 @@ from g2a.synth import writer as synth_writer
 from g2a.synth.camera import route_pose
 from g2a.synth.classes import CLASS_NAMES, NUM_CLASSES, SKY, TARGET_SHARES
 from g2a.synth.geometry import PrimitiveList
+from g2a.synth.layout import TileBuilder
 from g2a.synth.sample import class_shares, route_labels
 from g2a.synth.world import World
 
@@ -240,3 +241,17 @@ def test_neighbouring_heights_look_alike() -> None:
     for i in range(len(HEIGHTS) - 5):
         assert agree[i, i + 1] > agree[i, i + 5] + 0.1
     assert adjacent.max() - adjacent.min() < 0.2  # no single step dominates the change
+
+
+@pytest.mark.parametrize("width", [4.0, 5.0, 6.5, 8.0])
+def test_narrow_plots_are_filled(width: float) -> None:
+    """Every kind of plot fills the narrowest plots a frontage can leave (4 m), its objects centred on it."""
+    params = World(0, synth_writer.TRAIN_WORLD).params
+    for fill in ("_house", "_shop", "_park", "_lot"):
+        builder = TileBuilder(params, 0, np.random.default_rng(7))
+        getattr(builder, fill)(10.0, 10.0 + width, -1, params.boundary(0))
+        prims = builder.out.freeze()
+        lo, hi = prims.bounds()
+        assert len(prims.cls) > 0, fill
+        centre_x = (lo[:, 0] + hi[:, 0]) / 2
+        assert centre_x.min() >= 10.0 - 1.0 and centre_x.max() <= 10.0 + width + 1.0, fill
