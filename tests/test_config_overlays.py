@@ -1,0 +1,33 @@
+"""The overlay configs in config/ validate once merged over config/config.yaml, as Snakemake merges them."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import pytest
+import yaml
+from snakemake.utils import update_config
+
+from g2a.config import validate
+
+CONFIG = Path(__file__).resolve().parents[1] / "config"
+
+
+def merged(overlay: str) -> dict:
+    """config.yaml with `overlay` merged over it (snakemake --configfile config/<overlay>)."""
+    base = yaml.safe_load((CONFIG / "config.yaml").read_text())
+    config = copy.deepcopy(base)
+    update_config(config, yaml.safe_load((CONFIG / overlay).read_text()))
+    return validate(config, CONFIG / overlay)
+
+
+@pytest.mark.parametrize("overlay", ["paper.yaml", "one_seed.yaml"])
+def test_overlay_validates(overlay: str) -> None:
+    assert merged(overlay)["datasets"]["synth"]["heights"]
+
+
+def test_one_seed_runs_every_method_once_and_keeps_the_rest_of_paper() -> None:
+    config = merged("one_seed.yaml")
+    assert config["paper"]["seeds"] == [0]
+    assert config["paper"]["adaptability_stages"] == [4, 7, 10]
