@@ -23,6 +23,7 @@ from g2a.paper import (
     progression_table,
 )
 from g2a.paper_commands import run_paper
+from g2a.report import markdown_table
 from g2a.workflow import Baselines, Chain, PaperPlan
 
 CLASSES = ("Road", "Car")
@@ -241,3 +242,8 @@ def test_per_class_refuses_a_summary_without_overall_shares(tmp_path: Path, caps
     error = capsys.readouterr().err
     assert message in error and str(shares) in error
     assert not out.exists()
+
+
+def test_markdown_cells_round_to_three_decimals_without_negative_zero() -> None:
+    table = markdown_table([{"method": "Ground-only", "rai": -1e-17, "mean": 0.37349, "loss": -0.0126}])
+    assert table.splitlines()[2] == "| Ground-only | 0.000 | 0.373 | -0.013 |"

@@ -432,7 +432,7 @@ class TileBuilder:
                            pal.vary(self.rng, pal.HEDGE, 0.15), tex=LEAF, par=(self.u(0, 100), 0.0, 0.0, 0.0))
 
     def car(self, x: float, y: float, along_x: bool = True) -> None:
-        """A parked car centred at (x, y): body and cabin boxes; a third are vans or trucks (2.1-3.5 m tall),
+        """A parked car centred at (x, y): body and cabin boxes; a third are vans or trucks (2.0-3.5 m tall),
         whose sides stay in view above the height where a car's roof takes over."""
         kind = int(self.rng.choice(4, p=[0.45, 0.22, 0.18, 0.15]))
         length, width, body_h, cab_h, cab_frac = (
