@@ -156,10 +156,11 @@ def ablation_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list
     ref_mean = ref.mean_over(ref.flight).mean()
     table = []
     for name, s in scores.items():
-        row: Row = {"variant": name, "seeds": s.miou.shape[0], "mean": _r(s.mean_over(s.flight).mean())}
+        mean = s.mean_over(s.flight).mean()
+        row: Row = {"variant": name, "seeds": s.miou.shape[0], "mean": _r(mean)}
         if s.test:
             row["test"] = _r(s.mean_over(s.test).mean())
-        row["rai_mean"] = _r(_safe_rai(float(row["mean"]), ref_mean))  # type: ignore[arg-type]
+        row["rai_mean"] = _r(_safe_rai(mean, ref_mean))  # of the unrounded means: the reference's is 0
         table.append(row)
     return table
 

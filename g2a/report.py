@@ -54,17 +54,9 @@ def markdown_table(table: list[dict[str, object]]) -> str:
     columns = list(table[0])
     lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     for row in table:
-        cells = [_cell(row.get(c, "")) for c in columns]
+        cells = [f"{v:.3f}" if isinstance(v, float) else str(v) for v in (row.get(c, "") for c in columns)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
-
-
-def _cell(value: object) -> str:
-    """A table cell: floats to 3 decimals, a rounding residue below zero (-1e-17) shown as 0.000, not -0.000."""
-    if not isinstance(value, float):
-        return str(value)
-    text = f"{value:.3f}"
-    return text[1:] if text == "-0.000" else text
 
 
 def plot_miou_vs_height(evals: dict[str, Path], out: Path) -> None:

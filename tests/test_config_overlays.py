@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 from pathlib import Path
 
 import pytest
@@ -16,8 +15,7 @@ CONFIG = Path(__file__).resolve().parents[1] / "config"
 
 def merged(overlay: str) -> dict:
     """config.yaml with `overlay` merged over it (snakemake --configfile config/<overlay>)."""
-    base = yaml.safe_load((CONFIG / "config.yaml").read_text())
-    config = copy.deepcopy(base)
+    config = yaml.safe_load((CONFIG / "config.yaml").read_text())
     update_config(config, yaml.safe_load((CONFIG / overlay).read_text()))
     return validate(config, CONFIG / overlay)
 
@@ -28,6 +26,7 @@ def test_overlay_validates(overlay: str) -> None:
 
 
 def test_one_seed_runs_every_method_once_and_keeps_the_rest_of_paper() -> None:
-    config = merged("one_seed.yaml")
-    assert config["paper"]["seeds"] == [0]
-    assert config["paper"]["adaptability_stages"] == [4, 7, 10]
+    base = yaml.safe_load((CONFIG / "config.yaml").read_text())["paper"]
+    paper = merged("one_seed.yaml")["paper"]
+    assert base["seeds"] != [0] and paper["seeds"] == [0]
+    assert {k: v for k, v in paper.items() if k != "seeds"} == {k: v for k, v in base.items() if k != "seeds"}

@@ -244,6 +244,11 @@ def test_per_class_refuses_a_summary_without_overall_shares(tmp_path: Path, caps
     assert not out.exists()
 
 
-def test_markdown_cells_round_to_three_decimals_without_negative_zero() -> None:
-    table = markdown_table([{"method": "Ground-only", "rai": -1e-17, "mean": 0.37349, "loss": -0.0126}])
-    assert table.splitlines()[2] == "| Ground-only | 0.000 | 0.373 | -0.013 |"
+def test_ablation_rai_compares_unrounded_means(tmp_path: Path) -> None:
+    """The reference's own RAI is 0, even where its mean rounds (0.123457 -> 0.1235 in the table)."""
+    n1 = write_eval(tmp_path / "n1.csv", {2: 0.123456, 3: 0.123458}, test=0.2)
+    n2 = write_eval(tmp_path / "n2.csv", {2: 0.2, 3: 0.2}, test=0.3)
+    table = ablation_table([Runs("Ground-only", (n1,)), Runs("no_mixview", (n2,))])
+    assert table[0]["mean"] == 0.1235 and table[0]["rai_mean"] == 0.0
+    assert table[1]["rai_mean"] == round(0.2 / 0.123457 - 1, 4)
+    assert markdown_table(table).splitlines()[2] == "| Ground-only | 1 | 0.123 | 0.200 | 0.000 |"
