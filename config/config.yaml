@@ -100,6 +100,7 @@ train:                    # every stage N_i (Algorithm 1); override one stage un
   color_jitter: [0.5, 0.5, 0.5]
   hflip: true
   unlabelled_loss: mixview   # mixview (paper eq.), mixview_public (public code's variant), classmix, none
+  mixview_teacher: online    # who labels x_i for MixView: online (N_i itself, the paper) or ema (an EMA of N_i)
   init: warm              # warm: N_i starts from N_{i-1} (CPU default); scratch: the paper (config/paper.yaml)
   seed: 0
   checkpoint_every: 50    # iterations between resumable-state saves
@@ -131,6 +132,7 @@ ablations:                # chains beside the method: results/<ds>/ablations/<na
 
 variants:                 # improvements beyond the paper: rows of the main table (results/<ds>/variants/<name>/)
   confident: {pseudolabel: {confidence: 0.9}}   # pseudo-label pixels below 0.9 softmax confidence are ignored
+  ema_teacher: {train: {mixview_teacher: ema}}  # MixView's ỹ_i from an EMA of N_i (mean teacher), not N_i itself
 
 paper:                    # the paper's tables and figures: snakemake --cores 2 results/synth/paper/index.md
   seeds: [0, 1, 2]        # the main table's rows are means over these train seeds (the rest: train.seed only)

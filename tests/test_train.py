@@ -56,6 +56,8 @@ def test_settings_reject_unknown_keys_and_bad_values() -> None:
         stage_settings({"lr": -0.1})
     with pytest.raises(ConfigError, match="unlabelled_loss"):
         stage_settings({"unlabelled_loss": "fixmatch"})
+    with pytest.raises(ConfigError, match="mixview_teacher"):
+        stage_settings({"mixview_teacher": "student"})
 
 
 def _data(seed: int = 0, frames: int = 6, size: tuple[int, int] = (32, 48)) -> StageData:
@@ -78,11 +80,13 @@ SETTINGS = dict(iterations=6, batch_labelled=2, batch_unlabelled=2, checkpoint_e
 MODEL = ModelSettings(encoder="tu-mobilenetv3_small_100")
 
 
-@pytest.mark.parametrize("loss", ["mixview", "classmix"])
+@pytest.mark.parametrize("loss", [{"unlabelled_loss": "mixview"}, {"unlabelled_loss": "classmix"},
+                                  {"unlabelled_loss": "mixview", "mixview_teacher": "ema"}],
+                         ids=["mixview", "classmix", "mixview-ema"])
 def test_resumed_stage_equals_uninterrupted_bitwise(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                                     loss: str) -> None:
+                                                     loss: dict[str, str]) -> None:
     torch.set_num_threads(1)
-    settings = StageSettings(**SETTINGS, unlabelled_loss=loss)
+    settings = StageSettings(**SETTINGS, **loss)
     reference = train_stage(_data(), settings, MODEL, _job(tmp_path, "ref"), CPU)
 
     crashed = _job(tmp_path, "crash")
@@ -116,6 +120,34 @@ def test_resumed_stage_equals_uninterrupted_bitwise(tmp_path: Path, monkeypatch:
     untimed = [[line.rsplit(",", 1)[0] for line in job.curve.read_text().splitlines()] for job in (crashed,
                                                                                               _job(tmp_path, "ref"))]
     assert untimed[0] == untimed[1], "the resumed curve's losses equal the uninterrupted one's (images_per_s aside)"
+
+
+@pytest.mark.parametrize("teacher", ["online", "ema"])
+def test_mixview_labels_come_from_the_chosen_predictor(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                       teacher: str) -> None:
+    """online: ỹ_i is the trained model's prediction (the paper); ema: an EMA teacher's, updated every step."""
+    torch.set_num_threads(1)
+    predicted, updated = [], []
+    real_predict, real_update = stage_module._predict, stage_module._update_teacher
+
+    def spy_predict(model, images, precision):
+        predicted.append(model)
+        return real_predict(model, images, precision)
+
+    def spy_update(teacher_model, student, decay):
+        updated.append(teacher_model)
+        real_update(teacher_model, student, decay)
+
+    monkeypatch.setattr(stage_module, "_predict", spy_predict)
+    monkeypatch.setattr(stage_module, "_update_teacher", spy_update)
+    settings = StageSettings(**{**SETTINGS, "iterations": 3}, unlabelled_loss="mixview", mixview_teacher=teacher)
+    train_stage(_data(), settings, MODEL, _job(tmp_path, teacher), CPU)
+    assert len(predicted) == 3
+    if teacher == "online":
+        assert updated == [] and all(m is predicted[0] for m in predicted)
+    else:
+        assert len(updated) == 3 and all(m is updated[0] for m in predicted)
+        assert not any(p.requires_grad for p in updated[0].parameters())
 
 
 def test_state_of_other_settings_is_not_resumed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -11,6 +11,7 @@ from g2a.errors import ConfigError
 
 UNLABELLED_LOSSES = ("mixview", "mixview_public", "classmix", "none")
 INITS = ("scratch", "warm")
+MIXVIEW_TEACHERS = ("online", "ema")
 
 
 @dataclass(frozen=True)
@@ -39,7 +40,9 @@ class StageSettings:
     hflip: bool = True
     unlabelled_loss: str = "mixview"  # mixview (paper eq.), mixview_public (public code), classmix, none
     init: str = "scratch"  # scratch (paper) or warm (start from N_{i-1})
-    ema_decay: float = 0.99  # ClassMix teacher
+    # who predicts MixView's ỹ_i: the model being trained (online, the paper) or an EMA of it (mean teacher)
+    mixview_teacher: str = "online"
+    ema_decay: float = 0.99  # the EMA teacher's decay (ClassMix; MixView with mixview_teacher: ema)
     confidence: float = 0.968  # ClassMix: pixels whose teacher confidence counts toward the weight
     seed: int = 0
     checkpoint_every: int = 50  # iterations between resumable-state saves
@@ -55,6 +58,9 @@ class StageSettings:
                               fix=f"use one of {', '.join(UNLABELLED_LOSSES)}")
         if self.init not in INITS:
             raise ConfigError(f"train.init is {self.init!r}", fix=f"use one of {', '.join(INITS)}")
+        if self.mixview_teacher not in MIXVIEW_TEACHERS:
+            raise ConfigError(f"train.mixview_teacher is {self.mixview_teacher!r}",
+                              fix=f"use one of {', '.join(MIXVIEW_TEACHERS)}")
         if self.amp is not None and self.amp not in AMP_MODES:
             raise ConfigError(f"train.amp is {self.amp!r}", fix="use null (fp32), bf16 or fp16")
         for key in ("iterations", "batch_labelled", "checkpoint_every", "processes"):
@@ -79,6 +85,12 @@ class StageSettings:
     @property
     def uses_unlabelled(self) -> bool:
         return self.unlabelled_loss != "none"
+
+    @property
+    def uses_teacher(self) -> bool:
+        """Whether the stage keeps an EMA teacher: ClassMix always, MixView with mixview_teacher: ema."""
+        mixes_views = self.unlabelled_loss in ("mixview", "mixview_public")
+        return self.unlabelled_loss == "classmix" or (mixes_views and self.mixview_teacher == "ema")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

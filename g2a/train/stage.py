@@ -149,7 +149,7 @@ def _new_run(data: StageData, settings: StageSettings, model_settings: ModelSett
         model.load_state_dict(job.init_state)
     model = model.to(device).train()
     teacher = None
-    if settings.unlabelled_loss == "classmix":
+    if settings.uses_teacher:
         teacher = copy.deepcopy(model).eval()
         for parameter in teacher.parameters():
             parameter.requires_grad_(False)
@@ -314,7 +314,8 @@ def _step(run: _Run, data: StageData, settings: StageSettings, weight: float, t:
     unlabelled_weight, pixel_weight = weight, None
     if settings.unlabelled_loss in ("mixview", "mixview_public"):
         x_unl = _unlabelled_batch(run, data, settings, device)
-        y_online = _predict(run.model, x_unl, run.precision).argmax(dim=1)  # ỹ_i = N_i(x_i), online, hard
+        predictor = run.model if run.teacher is None else run.teacher  # online N_i (paper) or its EMA
+        y_online = _predict(predictor, x_unl, run.precision).argmax(dim=1)  # ỹ_i = N_i(x_i), hard
         pair = torch.arange(x_unl.shape[0], device=device) % x_lab.shape[0]
         variant = "paper" if settings.unlabelled_loss == "mixview" else "public_code"
         x_mix, y_mix = mixview(x_lab[pair], y_lab[pair], x_unl, y_online, data.ignore_index,
