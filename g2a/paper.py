@@ -156,8 +156,9 @@ def ablation_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list
     ref_mean = ref.mean_over(ref.flight).mean()
     table = []
     for name, s in scores.items():
-        mean = s.mean_over(s.flight).mean()
-        row: Row = {"variant": name, "seeds": s.miou.shape[0], "mean": _r(mean)}
+        means = s.mean_over(s.flight)
+        mean = means.mean()
+        row: Row = {"variant": name, "seeds": s.miou.shape[0], "mean": _r(mean), "mean_seed_std": _r(means.std())}
         if s.test:
             row["test"] = _r(s.mean_over(s.test).mean())
         row["rai_mean"] = _r(_safe_rai(mean, ref_mean))  # of the unrounded means: the reference's is 0

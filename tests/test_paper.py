@@ -117,6 +117,10 @@ def test_progression_and_ablations(tmp_path: Path) -> None:
     assert table[1]["mean"] == pytest.approx(0.5)
     ablations = ablation_table([Runs("Ground-only", (n1,)), Runs("no_mixview", (n2,))])
     assert ablations[1]["mean"] == pytest.approx(0.5) and ablations[1]["rai_mean"] == pytest.approx(0.25)
+    assert ablations[1]["mean_seed_std"] == 0.0
+    seeds = ablation_table([Runs("Ground-only", (n1,)), Runs("no_mixview", (n1, n2))])[1]
+    assert seeds["seeds"] == 2 and seeds["mean"] == pytest.approx(0.45)
+    assert seeds["mean_seed_std"] == pytest.approx(0.05)  # the seeds' means over heights: 0.4 and 0.5
 
 
 def test_per_class_iou_is_averaged_over_flight_heights_skipping_empty_classes(tmp_path: Path) -> None:
@@ -251,4 +255,4 @@ def test_ablation_rai_compares_unrounded_means(tmp_path: Path) -> None:
     table = ablation_table([Runs("Ground-only", (n1,)), Runs("no_mixview", (n2,))])
     assert table[0]["mean"] == 0.1235 and table[0]["rai_mean"] == 0.0
     assert table[1]["rai_mean"] == round(0.2 / 0.123457 - 1, 4)
-    assert markdown_table(table).splitlines()[2] == "| Ground-only | 1 | 0.123 | 0.200 | 0.000 |"
+    assert markdown_table(table).splitlines()[2] == "| Ground-only | 1 | 0.123 | 0.000 | 0.200 | 0.000 |"
