@@ -17,15 +17,13 @@ import argparse
 import csv
 import json
 import shutil
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import yaml
+from cli_runs import G2A, REPO, run
 
-REPO = Path(__file__).resolve().parents[1]
-G2A = [str(Path(sys.executable).with_name("g2a"))]
+from g2a.report import read_eval_csv
 
 
 def parse_args() -> argparse.Namespace:
@@ -40,14 +38,6 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--keep-data", action="store_true", help="reuse a world's data and stores if present")
     parser.add_argument("--csv", type=Path, default=None, help="also write every world's eval rows here")
     return parser.parse_args()
-
-
-def run(cmd: list[object]) -> None:
-    """Run a CLI command from the repository root, echoing it and its wall time."""
-    t0 = time.perf_counter()
-    print("$", " ".join(str(c) for c in cmd), flush=True)
-    subprocess.run([str(c) for c in cmd], check=True, cwd=REPO)
-    print(f"  ({time.perf_counter() - t0:.0f} s)", flush=True)
 
 
 def world_config(args: argparse.Namespace, work: Path, seed: int) -> tuple[Path, dict]:
@@ -89,7 +79,7 @@ def ground_only_curve(args: argparse.Namespace, seed: int) -> list[dict[str, str
     out = work / "eval_N1.csv"
     run(G2A + ["eval", "--config", cfg, "--checkpoint", checkpoint, *targets, "--out", out, "--threads",
                args.threads, "--device", "cpu", "--no-progress"])
-    rows = list(csv.DictReader(line for line in out.read_text().splitlines() if not line.startswith("#")))
+    rows = read_eval_csv(out)
     rows.sort(key=lambda r: float(r["height"]))
     print(f"\nGround-only, world seed {seed} (N1 on {ground}, {args.iterations} it, {args.frames} frames/height), "
           f"total {time.perf_counter() - t0:.0f} s")

@@ -19,18 +19,16 @@ import argparse
 import csv
 import json
 import statistics
-import subprocess
-import sys
 import time
 from pathlib import Path
 from typing import Any
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-G2A = [str(Path(sys.executable).with_name("g2a"))]
+from cli_runs import G2A, run
 
-from g2a.config import dataset_spec, load_config  # noqa: E402
-from g2a.workflow import Chain  # noqa: E402
+from g2a.config import dataset_spec, load_config
+from g2a.report import read_eval_csv
+from g2a.train.settings import stage_settings
+from g2a.workflow import Chain
 
 
 def parse_args() -> argparse.Namespace:
@@ -48,14 +46,6 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--out", type=Path, default=Path("/tmp/stage_spread"))
     parser.add_argument("--csv", type=Path, default=None, help="also write every run's eval rows here")
     return parser.parse_args()
-
-
-def run(cmd: list[object], cwd: Path) -> None:
-    """Run a CLI command in the work folder, echoing it and its wall time."""
-    t0 = time.perf_counter()
-    print("$", " ".join(str(c) for c in cmd)[:300], flush=True)
-    subprocess.run([str(c) for c in cmd], check=True, cwd=cwd)
-    print(f"  ({time.perf_counter() - t0:.0f} s)", flush=True)
 
 
 def parse_settings(items: list[str]) -> dict[str, dict[str, Any]]:
@@ -77,9 +67,10 @@ def train_and_eval(args: argparse.Namespace, chain: Chain, config_path: Path, se
     out.mkdir(parents=True, exist_ok=True)
     for stale in out.glob(f"N{i}.*"):
         stale.unlink()
+    stage = stage_settings(settings)  # validated here, before a training starts
     labelled = [a for store, shard in chain.psi(i) for a in ("--labelled", f"{store}={shard}" if shard else store)]
-    init = ["--init", chain.checkpoint(i - 1)] if settings.get("init") == "warm" else []
-    unlabelled = ["--unlabelled", chain.train_frames(i)] if settings.get("unlabelled_loss", "none") != "none" else []
+    init = ["--init", chain.checkpoint(i - 1)] if stage.init == "warm" else []
+    unlabelled = ["--unlabelled", chain.train_frames(i)] if stage.uses_unlabelled else []
     checkpoint = out / f"N{i}.pt"
     run(G2A + ["train", "--config", config_path, "--stage", f"N{i}", *labelled, *unlabelled, *init,
                "--settings", json.dumps(settings), "--out", checkpoint, "--state", out / f"N{i}.state",
@@ -88,7 +79,7 @@ def train_and_eval(args: argparse.Namespace, chain: Chain, config_path: Path, se
     target_args = [a for s, h, p in targets for a in ("--target", f"{s}:{h:g}:{p}")]
     run(G2A + ["eval", "--config", config_path, "--checkpoint", checkpoint, *target_args, "--out", eval_csv,
                "--threads", args.threads, "--device", "cpu", "--no-progress"], args.workdir)
-    return list(csv.DictReader(line for line in eval_csv.read_text().splitlines() if not line.startswith("#")))
+    return read_eval_csv(eval_csv)
 
 
 def spread(values: list[float]) -> str:

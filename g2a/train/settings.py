@@ -87,10 +87,14 @@ class StageSettings:
         return self.unlabelled_loss != "none"
 
     @property
+    def uses_mixview(self) -> bool:
+        """MixView, as the paper's equation or as the public code."""
+        return self.unlabelled_loss in ("mixview", "mixview_public")
+
+    @property
     def uses_teacher(self) -> bool:
         """Whether the stage keeps an EMA teacher: ClassMix always, MixView with mixview_teacher: ema."""
-        mixes_views = self.unlabelled_loss in ("mixview", "mixview_public")
-        return self.unlabelled_loss == "classmix" or (mixes_views and self.mixview_teacher == "ema")
+        return self.unlabelled_loss == "classmix" or (self.uses_mixview and self.mixview_teacher == "ema")
 
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)

@@ -312,7 +312,7 @@ def _step(run: _Run, data: StageData, settings: StageSettings, weight: float, t:
     x_lab, y_lab = _labelled_batch(run, data, settings, device)
     assert y_lab is not None
     unlabelled_weight, pixel_weight = weight, None
-    if settings.unlabelled_loss in ("mixview", "mixview_public"):
+    if settings.uses_mixview:
         x_unl = _unlabelled_batch(run, data, settings, device)
         predictor = run.model if run.teacher is None else run.teacher  # online N_i (paper) or its EMA
         y_online = _predict(predictor, x_unl, run.precision).argmax(dim=1)  # ỹ_i = N_i(x_i), hard
