@@ -131,8 +131,8 @@ ablations:                # chains beside the method: results/<ds>/ablations/<na
   scratch: {train: {init: scratch}}                      # every stage from scratch, as the paper
 
 variants:                 # improvements beyond the paper: rows of the main table (results/<ds>/variants/<name>/)
-  confident: {pseudolabel: {confidence: 0.9}}   # pseudo-label pixels below 0.9 softmax confidence are ignored
   ema_teacher: {train: {mixview_teacher: ema}}  # MixView's ỹ_i from an EMA of N_i (mean teacher), not N_i itself
+  # confident pseudo-labels lost to the paper's method here (README): --configfile config/variant_confident.yaml
 
 paper:                    # the paper's tables and figures: snakemake --cores 2 results/synth/paper/index.md
   seeds: [0, 1, 2]        # the main table's rows are means over these train seeds (the rest: train.seed only)

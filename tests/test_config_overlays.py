@@ -20,7 +20,7 @@ def merged(overlay: str) -> dict:
     return validate(config, CONFIG / overlay)
 
 
-@pytest.mark.parametrize("overlay", ["paper.yaml", "one_seed.yaml"])
+@pytest.mark.parametrize("overlay", ["paper.yaml", "one_seed.yaml", "variant_confident.yaml"])
 def test_overlay_validates(overlay: str) -> None:
     assert merged(overlay)["datasets"]["synth"]["heights"]
 
@@ -30,3 +30,10 @@ def test_one_seed_runs_every_method_once_and_keeps_the_rest_of_paper() -> None:
     paper = merged("one_seed.yaml")["paper"]
     assert base["seeds"] != [0] and paper["seeds"] == [0]
     assert {k: v for k, v in paper.items() if k != "seeds"} == {k: v for k, v in base.items() if k != "seeds"}
+
+
+def test_variant_overlay_adds_a_row_beside_the_configured_variants() -> None:
+    base = yaml.safe_load((CONFIG / "config.yaml").read_text())["variants"]
+    variants = merged("variant_confident.yaml")["variants"]
+    assert "confident" not in base
+    assert variants == {**base, "confident": {"pseudolabel": {"confidence": 0.9}}}

@@ -53,7 +53,7 @@ def test_every_table_and_figure_is_made(paper: Path) -> None:
 def test_main_table_has_a_row_per_method_with_every_seed(paper: Path) -> None:
     rows = read_csv(paper / PAPER / "main_table.csv")
     assert [r["method"] for r in rows] == ["Ground-only", "Pseudo-Labeling", "ClassMix", "Ours",
-                                           "Ours + confident", "Ours + ema_teacher", "Oracle"]
+                                           "Ours + ema_teacher", "Oracle"]
     assert {r["seeds"] for r in rows} == {"2"}
     heights = [k for k in rows[0] if k.startswith("uav")]
     assert heights == ["uav02 (2 m)", "uav03 (3 m)", "uav04 (4 m)"]

@@ -1,0 +1,107 @@
+"""What a Snakemake target costs, from the benchmark files its jobs wrote: the sum of the wall times of every
+job of the target (as `snakemake -n --forceall TARGET` lists them), grouped by run (seed, variant, ablation,
+adaptability baselines, tables) and by kind of job (training, pseudo-labelling, evaluation, the rest).
+
+The sum is what the target would take run in one go with one job at a time, from jobs that may have run on
+different days; a job never run shows up as missing, not as zero. Run it in the checkout that holds results/.
+
+Example (the whole paper target, three seeds, as config/config.yaml):
+  python benchmarks/job_times.py results/synth/paper/index.md
+  python benchmarks/job_times.py results/synth/paper/main_table.csv -- --configfile config/one_seed.yaml
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import re
+import statistics
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+SNAKEMAKE = str(Path(sys.executable).with_name("snakemake"))
+KINDS = ("train", "pseudolabel", "eval", "other")
+
+
+def parse_args() -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("targets", nargs="+", help="Snakemake targets; after `--`, Snakemake's own options")
+    parser.add_argument("--workdir", type=Path, default=Path("."), help="checkout holding results/")
+    args, rest = parser.parse_known_args()
+    args.snakemake_args = [a for a in rest if a != "--"]
+    return args
+
+
+def target_benchmarks(targets: list[str], snakemake_args: list[str], workdir: Path) -> list[Path]:
+    """The benchmark file of every job that the targets need, run or not (a forced dry run)."""
+    cmd = [SNAKEMAKE, "-n", "--forceall", *targets, *snakemake_args]
+    done = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True)
+    if done.returncode != 0:
+        sys.exit(f"{' '.join(cmd)} failed in {workdir}:\n{done.stdout[-2000:]}{done.stderr[-2000:]}")
+    found = re.findall(r"^\s*benchmark: (\S+)$", done.stdout + done.stderr, flags=re.MULTILINE)
+    return sorted({Path(p) for p in found})
+
+
+def job_seconds(tsv: Path) -> float:
+    """The job's wall time in seconds (the mean over Snakemake's repeats, if any)."""
+    with tsv.open(newline="") as handle:
+        rows = list(csv.DictReader(handle, delimiter="\t"))
+    if not rows:
+        raise ValueError(f"{tsv}: no rows; delete it and rerun the job")
+    return statistics.fmean(float(row["s"]) for row in rows)
+
+
+def group_of(benchmark: Path) -> tuple[str, str]:
+    """(run, kind) of a job: its run from the path below benchmarks/, its kind from the file name."""
+    parts = benchmark.parts
+    below = parts[parts.index("benchmarks") + 1:-1]
+    if below[:1] in (("seeds",), ("variants",), ("ablations",)) and len(below) >= 2:
+        run = "/".join(below[:2])
+    elif below[:1] == ("baselines",) and len(below) >= 2:
+        run = "adaptability (" + below[1] + ")"
+    elif below[:1] == ("paper",):
+        run = "tables and figures"
+    else:
+        run = "train.seed (chain, baselines, data)"
+    stem = benchmark.stem
+    kind = next((k for k in KINDS[:-1] if stem.startswith(k)), "other")
+    return run, kind
+
+
+def main() -> None:
+    args = parse_args()
+    benchmarks = target_benchmarks(args.targets, args.snakemake_args, args.workdir)
+    seconds: dict[str, dict[str, float]] = defaultdict(lambda: dict.fromkeys(KINDS, 0.0))
+    jobs: dict[str, int] = defaultdict(int)
+    missing: dict[str, int] = defaultdict(int)
+    for benchmark in benchmarks:
+        run, kind = group_of(benchmark)
+        jobs[run] += 1
+        path = args.workdir / benchmark
+        if path.is_file():
+            seconds[run][kind] += job_seconds(path)
+        else:
+            missing[run] += 1
+            seconds[run]  # noqa: B018 - lists the run even if none of its jobs ran
+    header = ["run", "jobs", "missing", *(f"{k} min" for k in KINDS), "total min"]
+    print("| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+    totals = dict.fromkeys(KINDS, 0.0)
+    for run in sorted(seconds):
+        for kind in KINDS:
+            totals[kind] += seconds[run][kind]
+        cells = [f"{seconds[run][k] / 60:.1f}" for k in KINDS]
+        print(f"| {run} | {jobs[run]} | {missing[run]} | " + " | ".join(cells)
+              + f" | {sum(seconds[run].values()) / 60:.1f} |")
+    cells = [f"{totals[k] / 60:.1f}" for k in KINDS]
+    print(f"| all | {sum(jobs.values())} | {sum(missing.values())} | " + " | ".join(cells)
+          + f" | {sum(totals.values()) / 60:.1f} |")
+    total = sum(totals.values())
+    print(f"\n{sum(jobs.values())} jobs, {sum(missing.values())} not run yet; "
+          f"measured jobs add up to {total / 3600:.2f} h ({total:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()
