@@ -20,7 +20,7 @@ def merged(overlay: str) -> dict:
     return validate(config, CONFIG / overlay)
 
 
-@pytest.mark.parametrize("overlay", ["paper.yaml", "one_seed.yaml", "variant_confident.yaml"])
+@pytest.mark.parametrize("overlay", ["paper.yaml", "one_seed.yaml", "variant_confident.yaml", "long_stages.yaml"])
 def test_overlay_validates(overlay: str) -> None:
     assert merged(overlay)["datasets"]["synth"]["heights"]
 
