@@ -73,18 +73,18 @@ def group_of(benchmark: Path) -> tuple[str, str]:
 def main() -> None:
     args = parse_args()
     benchmarks = target_benchmarks(args.targets, args.snakemake_args, args.workdir)
-    seconds: dict[str, dict[str, float]] = defaultdict(lambda: dict.fromkeys(KINDS, 0.0))
+    seconds: dict[str, dict[str, float]] = {}
     jobs: dict[str, int] = defaultdict(int)
     missing: dict[str, int] = defaultdict(int)
     for benchmark in benchmarks:
         run, kind = group_of(benchmark)
+        seconds.setdefault(run, dict.fromkeys(KINDS, 0.0))
         jobs[run] += 1
         path = args.workdir / benchmark
         if path.is_file():
             seconds[run][kind] += job_seconds(path)
         else:
             missing[run] += 1
-            seconds[run]  # noqa: B018 - lists the run even if none of its jobs ran
     header = ["run", "jobs", "missing", *(f"{k} min" for k in KINDS), "total min"]
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
