@@ -38,8 +38,6 @@ ablations:
   no_mixview: {train: {unlabelled_loss: none}}
   no_nearest_neighbour: {nearest_neighbour: false}
   interval_2: {interval: 2}
-variants:
-  confident: {pseudolabel: {confidence: 0.5}}
 paper:
   seeds: [0, 1]
   adaptability_stages: [2, 3, 4]

@@ -125,3 +125,29 @@ def test_provenance_flags_an_input_that_changed_since(tmp_path: Path, capsys: py
     capsys.readouterr()
     _run("provenance", str(n1))
     assert f"{frames / 'car00.h5'}  [CHANGED since" in capsys.readouterr().out
+
+
+def test_confidence_threshold_turns_only_unsure_pixels_into_ignore(tmp_path: Path) -> None:
+    config = str(_config(tmp_path))
+    frames = tmp_path / "frames"
+    _run("prepare", "--config", config, "--dataset", "fixture", "--out", str(frames))
+    common = ["--config", config, "--threads", "1", "--no-progress"]
+    n1 = tmp_path / "N1.pt"
+    _run("train", *common, "--stage", "N1", "--labelled", str(frames / "car00.h5"), "--settings",
+         json.dumps({"unlabelled_loss": "none"}), "--out", str(n1))
+
+    def labels(confidence: str | None) -> tuple[object, int]:
+        out = tmp_path / f"X2_{confidence}.h5"
+        extra = [] if confidence is None else ["--confidence", confidence]
+        _run("pseudolabel", *common, "--checkpoint", str(n1), "--frames", str(frames / "uav02.h5"),
+             "--height", "2", "--out", str(out), *extra)
+        with h5py.File(out) as handle:
+            return handle["labels"][...], int(handle.attrs["ignore_index"])
+
+    hard, ignore = labels(None)
+    assert (hard != ignore).all()
+    assert (labels("0")[0] == hard).all()                  # every softmax maximum is above 0
+    assert (labels("1.01")[0] == ignore).all()             # and none above 1
+    some, _ = labels("0.5")
+    kept = some != ignore
+    assert (some[kept] == hard[kept]).all()                # a kept pixel keeps its hard label
