@@ -30,6 +30,18 @@ def _run(*args: str) -> None:
     assert main([*args]) == 0
 
 
+def _frames_and_ground_model(tmp_path: Path, **settings: object) -> tuple[list[str], Path, Path]:
+    """Prepare the airsim fixture's frame stores and train N_1 on its ground frames: (CLI options, frames, N1)."""
+    config = str(_config(tmp_path))
+    frames = tmp_path / "frames"
+    _run("prepare", "--config", config, "--dataset", "fixture", "--out", str(frames))
+    common = ["--config", config, "--threads", "1", "--no-progress"]
+    n1 = tmp_path / "N1.pt"
+    _run("train", *common, "--stage", "N1", "--labelled", str(frames / "car00.h5"), "--settings",
+         json.dumps({"unlabelled_loss": "none", **settings}), "--out", str(n1))
+    return common, frames, n1
+
+
 @pytest.mark.parametrize("layout", ["airsim", "airs"])
 def test_stage_chain_through_the_cli(tmp_path: Path, layout: str, capsys: pytest.CaptureFixture[str]) -> None:
     config = str(_config(tmp_path, layout))
@@ -74,13 +86,7 @@ def test_stage_chain_through_the_cli(tmp_path: Path, layout: str, capsys: pytest
 
 
 def test_shard_of_another_frame_store_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    config = str(_config(tmp_path))
-    frames = tmp_path / "frames"
-    _run("prepare", "--config", config, "--dataset", "fixture", "--out", str(frames))
-    common = ["--config", config, "--threads", "1", "--no-progress"]
-    n1 = tmp_path / "N1.pt"
-    _run("train", *common, "--stage", "N1", "--labelled", str(frames / "car00.h5"), "--settings",
-         json.dumps({"unlabelled_loss": "none", "iterations": 1}), "--out", str(n1))
+    common, frames, n1 = _frames_and_ground_model(tmp_path, iterations=1)
     shard = tmp_path / "X3_by_N1.h5"
     _run("pseudolabel", *common, "--checkpoint", str(n1), "--frames", str(frames / "uav03.h5"), "--height", "3",
          "--out", str(shard))
@@ -114,13 +120,7 @@ def test_checkpoint_of_another_dataset_is_refused_by_pseudolabel(tmp_path: Path,
 
 
 def test_provenance_flags_an_input_that_changed_since(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    config = str(_config(tmp_path))
-    frames = tmp_path / "frames"
-    _run("prepare", "--config", config, "--dataset", "fixture", "--out", str(frames))
-    n1 = tmp_path / "N1.pt"
-    _run("train", "--config", config, "--threads", "1", "--no-progress", "--stage", "N1", "--labelled",
-         str(frames / "car00.h5"), "--settings", json.dumps({"unlabelled_loss": "none", "iterations": 1}),
-         "--out", str(n1))
+    _, frames, n1 = _frames_and_ground_model(tmp_path, iterations=1)
     shutil.copy(frames / "uav02.h5", frames / "car00.h5")  # the store is rebuilt from other images
     capsys.readouterr()
     _run("provenance", str(n1))
@@ -128,13 +128,7 @@ def test_provenance_flags_an_input_that_changed_since(tmp_path: Path, capsys: py
 
 
 def test_confidence_threshold_turns_only_unsure_pixels_into_ignore(tmp_path: Path) -> None:
-    config = str(_config(tmp_path))
-    frames = tmp_path / "frames"
-    _run("prepare", "--config", config, "--dataset", "fixture", "--out", str(frames))
-    common = ["--config", config, "--threads", "1", "--no-progress"]
-    n1 = tmp_path / "N1.pt"
-    _run("train", *common, "--stage", "N1", "--labelled", str(frames / "car00.h5"), "--settings",
-         json.dumps({"unlabelled_loss": "none"}), "--out", str(n1))
+    common, frames, n1 = _frames_and_ground_model(tmp_path)
 
     def labels(confidence: str | None) -> tuple[object, int]:
         out = tmp_path / f"X2_{confidence}.h5"
