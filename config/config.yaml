@@ -138,3 +138,8 @@ paper:                    # the paper's tables and figures: snakemake --cores 2 
   seeds: [0, 1, 2]        # the main table's rows are means over these train seeds (the rest: train.seed only)
   adaptability_stages: [4, 7, 10]   # maximum heights of Fig. 8 (each costs two baseline trainings on 2 cores)
   qualitative: {frames: 1}   # frames per height; heights: lowest, middle, top flight height unless listed
+  claims:                 # what results/<ds>/paper/claims.md compares against: the paper's AirSim-Drone numbers
+    ground_only_drop: -0.457   # Ground-only, 2 m -> 10 m (Table 3)
+    rai_mean: 0.208       # Ours against Ground-only, mean over heights
+    rai_top: 0.477        # Ours against Ground-only at 10 m
+    from_height: 3        # Ours beats Ground-only at every height from 3 m up

@@ -11,7 +11,8 @@ from pathlib import Path
 from g2a.errors import G2AError
 
 AddConfig = Callable[[argparse.ArgumentParser], None]
-KINDS = ("main", "generalisation", "adaptability", "progression", "ablations", "per-class", "qualitative", "index")
+KINDS = ("main", "generalisation", "adaptability", "progression", "ablations", "per-class", "claims", "qualitative",
+         "index")
 
 
 def _pairs(texts: list[str], what: str) -> list[tuple[str, str]]:
@@ -43,6 +44,15 @@ def register_paper(sub: argparse._SubParsersAction, add_config: AddConfig) -> No
     p.add_argument("--stage", action="append", default=[], metavar="I=CSV", help="progression: eval CSV of N_i")
     p.add_argument("--eval", action="append", default=[], metavar="NAME=CSV", help="per-class: eval CSVs")
     p.add_argument("--shares", help="per-class: the data set's inspect summary JSON (class pixel shares)")
+    p.add_argument("--ablation", action="append", default=[], metavar="NAME=CSV[,CSV...]",
+                   help="claims: an ablation table's run (Ours among them: the main seed's chain)")
+    p.add_argument("--interval", action="append", default=[], metavar="K=NAME",
+                   help="claims: the ablation run that samples every K-th height (1=Ours)")
+    p.add_argument("--without", action="append", default=[], metavar="PART=NAME",
+                   help="claims: the ablation run without this part of the method (e.g. MixView=no_mixview)")
+    p.add_argument("--paper", action="append", default=[], metavar="KEY=VALUE",
+                   help="claims: a number of the paper's to compare against (ground_only_drop, rai_mean, rai_top, "
+                        "from_height; default: AirSim-Drone's)")
     p.add_argument("--model", action="append", default=[], metavar="NAME=CHECKPOINT", help="qualitative")
     p.add_argument("--store", action="append", default=[], metavar="LABEL=STORE", help="qualitative")
     p.add_argument("--dataset", help="qualitative: the config data set (its palette)")
@@ -149,6 +159,33 @@ def _per_class(args: argparse.Namespace):
     return per_class_table(evals, shares), None
 
 
+def _claims(args: argparse.Namespace):
+    import dataclasses
+
+    from g2a.claims import PaperNumbers, claims_table
+
+    fields = {f.name for f in dataclasses.fields(PaperNumbers)}
+    numbers = {}
+    for key, value in _pairs(args.paper, "--paper"):
+        if key not in fields:
+            raise G2AError(f"--paper {key}: not one of {', '.join(sorted(fields))}")
+        try:
+            numbers[key] = float(value)
+        except ValueError:
+            raise G2AError(f"--paper {key}={value}: not a number") from None
+    try:
+        sampling = {int(k): name for k, name in _pairs(args.interval, "--interval")}
+    except ValueError:
+        raise G2AError("--interval K=NAME needs a whole number K") from None
+    try:
+        table = claims_table(_runs(args.run), _runs(args.ablation), sampling, dict(_pairs(args.without, "--without")),
+                             PaperNumbers(**numbers))
+    except ValueError as error:
+        raise G2AError(str(error), fix="name the runs with --run and --ablation as `g2a paper main` and "
+                                       "`g2a paper ablations` do") from None
+    return table, None
+
+
 def _qualitative(args: argparse.Namespace) -> int:
     from g2a.config import dataset_spec, load_config
     from g2a.figures import qualitative_figure
@@ -189,4 +226,4 @@ def _index(args: argparse.Namespace) -> int:
 
 
 _TABLES = {"main": _main, "generalisation": _generalisation, "ablations": _ablations,
-           "adaptability": _adaptability, "progression": _progression, "per-class": _per_class}
+           "adaptability": _adaptability, "progression": _progression, "per-class": _per_class, "claims": _claims}

@@ -8,14 +8,22 @@ from pathlib import Path
 
 import numpy as np
 
+from g2a.errors import DataError
 from g2a.io import atomic_path
 from g2a.metrics import rai
 
 
 def read_eval_csv(path: Path) -> list[dict[str, str]]:
     """Rows of an eval CSV (its `#` provenance line skipped)."""
-    with open(path, newline="") as handle:
-        return list(csv.DictReader(line for line in handle if not line.startswith("#")))
+    try:
+        with open(path, newline="") as handle:
+            rows = list(csv.DictReader(line for line in handle if not line.startswith("#")))
+    except FileNotFoundError:
+        raise DataError("no such eval CSV", path=path, fix="build it first: snakemake writes it (g2a eval)") from None
+    if not rows or not {"sequence", "height", "miou"} <= set(rows[0]):
+        raise DataError("not an eval CSV (no sequence, height and miou rows)", path=path,
+                        fix="give a CSV that `g2a eval` wrote, or delete it and let snakemake rebuild it")
+    return rows
 
 
 def miou_by_sequence(rows: list[dict[str, str]]) -> dict[str, tuple[float, float]]:

@@ -26,6 +26,7 @@ from g2a.errors import ConfigError
 MAIN_CHAIN = "ours"
 # the paper target's index: (section title, file under results/<ds>/paper/), tables as Markdown, figures as PNG
 PAPER_SECTIONS = (
+    ("The paper's claims, measured", "claims.md"),
     ("Main table (paper Tables 3/4)", "main_table.md"),
     ("mIoU against flight height", "miou_vs_height.png"),
     ("Generalisation to the test sequence (Table 5)", "generalisation.md"),
@@ -428,6 +429,30 @@ class PaperPlan:
             runs.append((name, [chain.eval_csv(chain.length)]))
         return runs
 
+    def claim_ablations(self) -> tuple[dict[int, str], dict[str, str]]:
+        """For claim 4: the ablation run of each sampling interval, and of each part of the method dropped.
+
+        Found by what an ablation changes, not by its name: `{interval: k}` alone samples every k-th height,
+        `{train: {unlabelled_loss: none}}` alone drops MixView, `{nearest_neighbour: false}` alone drops the
+        nearest-neighbour pseudo-labels.
+        """
+        entries = self.config.get("ablations") or {}
+        sampling: dict[int, str] = {1: "Ours"}
+        without: dict[str, str] = {}
+        for name in self._names("ablations"):
+            entry = entries[name] or {}
+            if set(entry) == {"interval"}:
+                sampling.setdefault(int(entry["interval"]), name)
+            elif entry == {"train": {"unlabelled_loss": "none"}}:
+                without.setdefault("MixView", name)
+            elif entry == {"nearest_neighbour": False}:
+                without.setdefault("nearest-neighbour pseudo-labelling", name)
+        return (sampling if len(sampling) > 1 else {}), without
+
+    def claim_numbers(self) -> dict[str, float]:
+        """The paper's numbers that the claims compare against (config paper.claims; g2a.claims defaults)."""
+        return {key: float(value) for key, value in (self.options.get("claims") or {}).items()}
+
     def adaptability_stages(self) -> list[int]:
         n = self.chain().length
         stages = [int(i) for i in self.options.get("adaptability_stages", range(2, n + 1))]
@@ -492,5 +517,5 @@ class PaperPlan:
         names = ["main_table.csv", "main_table.md", "miou_vs_height.png", "generalisation.csv",
                  "generalisation.md", "adaptability.csv", "adaptability.md", "adaptability.png",
                  "progression.csv", "progression.md", "progression.png", "ablations.csv", "ablations.md",
-                 "ablations.png", "per_class.csv", "per_class.md", "qualitative.png"]
+                 "ablations.png", "per_class.csv", "per_class.md", "qualitative.png", "claims.csv", "claims.md"]
         return [self.out / name for name in names]

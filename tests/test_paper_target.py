@@ -40,7 +40,7 @@ def paper(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_every_table_and_figure_is_made(paper: Path) -> None:
     config = yaml.safe_load((REPO / "config" / "test.yaml").read_text())
     index = (paper / PAPER / "index.md").read_text()
-    for name in ("main_table", "generalisation", "adaptability", "progression", "ablations", "per_class"):
+    for name in ("main_table", "generalisation", "adaptability", "progression", "ablations", "per_class", "claims"):
         assert (paper / PAPER / f"{name}.csv").is_file() and (paper / PAPER / f"{name}.md").is_file()
         assert (paper / PAPER / f"{name}.md").read_text().splitlines()[0] in index
     for name in ("miou_vs_height", "adaptability", "progression", "ablations", "qualitative"):
@@ -77,6 +77,15 @@ def test_sweeps_have_a_row_per_height_stage_and_ablation(paper: Path) -> None:
     assert [r["class"] for r in per_class] == ["Plant", "Building", "Road", "Sky", "Car", "Ground", "Fence",
                                                "Pole", "Others"]
     assert abs(sum(float(r["share"]) for r in per_class) - 1.0) < 1e-3
+
+
+def test_claims_have_a_row_per_claim_with_its_verdict(paper: Path) -> None:
+    rows = read_csv(paper / PAPER / "claims.csv")
+    claims = [r["claim"].split(" ")[0] for r in rows]
+    assert claims == ["1.", "2.", "2.", "2.", "3.", "3.", "3.", "3.", "4.", "4.", "4.", "5.", "5.", "beyond"]
+    assert rows[8]["claim"] == "4. denser sampling helps (1 m ≥ 2 m intervals)"  # interval_2, found by its setting
+    assert rows[-1]["claim"].startswith("beyond the paper: Ours + ema_teacher above Ours")
+    assert {r["holds"] for r in rows} <= {"yes", "no", "—"} and rows[2]["paper"] == "+20.8%"  # config.yaml's
 
 
 def test_qualitative_figure_shows_every_method(paper: Path) -> None:

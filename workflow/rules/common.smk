@@ -132,9 +132,17 @@ def paper_plan(wildcards):
         raise ValueError(str(error)) from None
 
 
-def run_args(runs):
-    """`--run NAME=CSV,CSV` arguments of (name, paths) rows."""
-    return " ".join(f"--run '{name}={','.join(str(p) for p in paths)}'" for name, paths in runs)
+def run_args(runs, flag="--run"):
+    """`--run NAME=CSV,CSV` arguments of (name, paths) rows (or another flag's)."""
+    return " ".join(f"{flag} '{name}={','.join(str(p) for p in paths)}'" for name, paths in runs)
+
+
+def claim_args(plan):
+    """`--interval`, `--without` and `--paper` arguments of the claims (g2a.workflow.PaperPlan)."""
+    sampling, without = plan.claim_ablations()
+    return " ".join([f"--interval {k}={name}" for k, name in sampling.items()]
+                    + [f"--without '{part}={name}'" for part, name in without.items()]
+                    + [f"--paper {key}={value:g}" for key, value in plan.claim_numbers().items()])
 
 
 def run_inputs(runs):

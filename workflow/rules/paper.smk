@@ -161,6 +161,33 @@ rule paper_per_class:
         "--markdown {output.markdown} > {log} 2>&1"
 
 
+rule paper_claims:
+    """The paper's claims (Sec. V) on the main table's and the ablation table's runs: measured, paper, holds."""
+    input:
+        lambda wc: sorted(set(run_inputs(paper_plan(wc).main_runs()) + run_inputs(paper_plan(wc).ablation_runs()))),
+    output:
+        table=report("results/{dataset}/paper/claims.csv", caption="../report/claims.rst", category="Paper"),
+        markdown="results/{dataset}/paper/claims.md",
+    params:
+        runs=lambda wc: run_args(paper_plan(wc).main_runs()),
+        ablations=lambda wc: run_args(paper_plan(wc).ablation_runs(), "--ablation"),
+        parts=lambda wc: claim_args(paper_plan(wc)),
+        code=source_hash("eval"),
+    log:
+        "results/{dataset}/logs/paper/claims.log",
+    benchmark:
+        "results/{dataset}/benchmarks/paper/claims.tsv"
+    conda:
+        "../envs/g2a.yaml"
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=5,
+    shell:
+        "g2a paper claims {params.runs} {params.ablations} {params.parts} --csv {output.table} "
+        "--markdown {output.markdown} > {log} 2>&1"
+
+
 rule paper_qualitative:
     """Paper Fig. 6/7: image, ground truth and each method's prediction at several heights."""
     input:

@@ -1,0 +1,163 @@
+"""The paper's claims (Sec. V), checked on the measured evaluations: one row per claim with what was
+measured, the paper's number where it states one, and whether the claim holds here.
+
+The claims are the ones the reproduction is asked to show (README, "What the paper's claims become here"):
+1. Ground-only falls steadily with height; 2. Ours beats Ground-only at every height from `from_height` up,
+with at least the paper's mean RAI and RAI at the top height; 3. Ours beats Pseudo-Labeling and ClassMix
+(and whether those two fall below Ground-only, as in the paper); 4. denser sampling, MixView and
+nearest-neighbour pseudo-labelling each help; 5. the Oracle bounds every method, and the share of the
+Ground-only-to-Oracle gap that Ours closes. Every variant of ours beyond the paper gets a row: kept if it
+beats Ours. The numbers come from the same eval CSVs and the same RAI (g2a.metrics.rai) as the tables.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from g2a.metrics import rai
+from g2a.paper import Row, Runs, gap_closed, main_table, read_scores
+
+GROUND_ONLY, OURS, ORACLE = "Ground-only", "Ours", "Oracle"
+PSEUDO_LABELING, CLASSMIX = "Pseudo-Labeling", "ClassMix"
+
+
+@dataclass(frozen=True)
+class PaperNumbers:
+    """What the paper reports (AirSim-Drone, Table 3, by default) and the height its claim 2 starts at."""
+
+    ground_only_drop: float = -0.457  # Ground-only's relative change from the lowest to the top flight height
+    rai_mean: float = 0.208  # Ours against Ground-only, of the means over heights
+    rai_top: float = 0.477  # Ours against Ground-only at the top flight height
+    from_height: float = 3.0  # Ours above Ground-only at every height from here up
+
+
+def _per_height(runs: Runs) -> dict[float, float]:
+    """Mean over seeds of the mIoU at each flight height."""
+    scores = read_scores(runs.csvs)
+    means = scores.miou[:, scores.flight].mean(axis=0)
+    return {scores.heights[k]: float(v) for k, v in zip(scores.flight, means, strict=True)}
+
+
+def _mean(curve: Mapping[float, float]) -> float:
+    return float(np.mean(list(curve.values())))
+
+
+def _yes(holds: bool) -> str:
+    return "yes" if holds else "no"
+
+
+def _row(claim: str, measured: str, paper: str, holds: str) -> Row:
+    return {"claim": claim, "measured": measured, "paper": paper, "holds": holds}
+
+
+def _ground_only_falls(go: Mapping[float, float], paper: PaperNumbers) -> Row:
+    heights = sorted(go)
+    steps = [rai(go[b], go[a]) for a, b in zip(heights, heights[1:], strict=False)]
+    drop = rai(go[heights[-1]], go[heights[0]])
+    measured = (f"{drop:+.1%} from {heights[0]:g} to {heights[-1]:g} m; {sum(s < 0 for s in steps)} of "
+                f"{len(steps)} steps down, the largest {min(steps):+.1%}")
+    return _row(f"1. Ground-only falls steadily with height ({heights[0]:g} to {heights[-1]:g} m)", measured,
+                f"{paper.ground_only_drop:+.1%}", _yes(all(s < 0 for s in steps)))
+
+
+def _ours_above_ground_only(ours: Mapping[float, float], go: Mapping[float, float], table: Mapping[str, Row],
+                            paper: PaperNumbers) -> list[Row]:
+    top = max(go)
+    upper = [h for h in sorted(go) if h >= paper.from_height]
+    below = [h for h in upper if ours[h] <= go[h]]
+    lower = [h for h in sorted(go) if h < paper.from_height and ours[h] <= go[h]]
+    parts = [f"above at {len(upper) - len(below)} of {len(upper)} heights from {paper.from_height:g} m up"]
+    parts += [f"not at {h:g} m ({rai(ours[h], go[h]):+.1%})" for h in below]
+    parts += [f"under {paper.from_height:g} m, not at {h:g} m ({rai(ours[h], go[h]):+.1%})" for h in lower]
+    rai_mean, rai_top = float(table[OURS]["rai_mean"]), float(table[OURS]["rai_top"])  # type: ignore[arg-type]
+    return [
+        _row(f"2. Ours above Ground-only at every height from {paper.from_height:g} m up", "; ".join(parts),
+             "every height", _yes(not below)),
+        _row("2. mean RAI of Ours against Ground-only at least the paper's", f"{rai_mean:+.1%}",
+             f"{paper.rai_mean:+.1%}", _yes(rai_mean >= paper.rai_mean)),
+        _row(f"2. RAI of Ours at the top height ({top:g} m) at least the paper's", f"{rai_top:+.1%}",
+             f"{paper.rai_top:+.1%}", _yes(rai_top >= paper.rai_top)),
+    ]
+
+
+def _ours_above_baselines(curves: Mapping[str, Mapping[float, float]]) -> list[Row]:
+    ours, go = _mean(curves[OURS]), _mean(curves[GROUND_ONLY])
+    rows = []
+    for baseline in (PSEUDO_LABELING, CLASSMIX):
+        if baseline not in curves:
+            continue
+        other = _mean(curves[baseline])
+        rows.append(_row(f"3. Ours above {baseline} on the mean over heights", f"{ours:.3f} against {other:.3f}",
+                         "yes", _yes(ours > other)))
+        rows.append(_row(f"3. {baseline} below Ground-only on the mean, as in the paper",
+                         f"{other:.3f} against {go:.3f} ({rai(other, go):+.1%})", "yes", _yes(other < go)))
+    return rows
+
+
+def _oracle_bounds(curves: Mapping[str, Mapping[float, float]], table: Sequence[Row]) -> list[Row]:
+    oracle = curves[ORACLE]
+    beaten = [f"{name} at {h:g} m" for name, curve in curves.items() if name != ORACLE
+              for h in sorted(curve) if curve[h] > oracle[h]]
+    closed = gap_closed(table, OURS, GROUND_ONLY, ORACLE)
+    return [
+        _row("5. the Oracle bounds every method at every height",
+             "at every height" if not beaten else "not: " + ", ".join(beaten), "yes", _yes(not beaten)),
+        _row("5. share of the Ground-only to Oracle gap that Ours closes", f"{closed:.1%}", "—", "—"),
+    ]
+
+
+def _variants(curves: Mapping[str, Mapping[float, float]]) -> list[Row]:
+    ours = _mean(curves[OURS])
+    return [_row(f"beyond the paper: {name} above Ours on the mean (kept if so)",
+                 f"{_mean(curve):.3f} against {ours:.3f}", "—", _yes(_mean(curve) > ours))
+            for name, curve in curves.items() if name.startswith(f"{OURS} + ")]
+
+
+def _ablations(curves: Mapping[str, Mapping[float, float]], sampling: Mapping[int, str],
+               without: Mapping[str, str]) -> list[Row]:
+    rows = []
+    if len(sampling) >= 2:
+        intervals = sorted(sampling)
+        means = [_mean(curves[sampling[k]]) for k in intervals]
+        rows.append(_row(f"4. denser sampling helps ({' ≥ '.join(f'{k} m' for k in intervals)} intervals)",
+                         " ≥ ".join(f"{m:.3f}" for m in means), "yes",
+                         _yes(all(a >= b for a, b in zip(means, means[1:], strict=False)))))
+    ours = _mean(curves[OURS])
+    for part, name in without.items():
+        other = _mean(curves[name])
+        rows.append(_row(f"4. {part} helps", f"{ours:.3f} with, {other:.3f} without ({name})", "yes",
+                         _yes(ours > other)))
+    return rows
+
+
+def claims_table(main: Sequence[Runs], ablations: Sequence[Runs] = (), sampling: Mapping[int, str] | None = None,
+                 without: Mapping[str, str] | None = None, paper: PaperNumbers | None = None) -> list[Row]:
+    """Each of the paper's claims on these runs (main: the main table's; ablations: the ablation table's).
+
+    `sampling` maps a sampling interval to its ablation run (1 is the method's own, "Ours"); `without` maps
+    a part of the method (e.g. "MixView") to the ablation run that drops it. Claims whose runs are missing
+    (no Oracle, no ablations) have no row.
+    """
+    paper = paper or PaperNumbers()
+    curves = {r.name: _per_height(r) for r in main}
+    for name in (GROUND_ONLY, OURS):
+        if name not in curves:
+            raise ValueError(f"the claims need a run named {name!r} among the main table's runs")
+    table = main_table(main, GROUND_ONLY)  # the RAIs and the gap closed exactly as the main table has them
+    rows = [_ground_only_falls(curves[GROUND_ONLY], paper)]
+    rows += _ours_above_ground_only(curves[OURS], curves[GROUND_ONLY], {str(r["method"]): r for r in table}, paper)
+    rows += _ours_above_baselines(curves)
+    ablation_curves = {r.name: _per_height(r) for r in ablations}
+    named = {*(sampling or {}).values(), *(without or {}).values()}
+    missing = sorted((named | {OURS} if named else named) - set(ablation_curves))
+    if missing:
+        raise ValueError(f"the claims name ablation runs {', '.join(missing)} that are not among the ablations")
+    if ablation_curves:
+        rows += _ablations(ablation_curves, sampling or {}, without or {})
+    if ORACLE in curves:
+        rows += _oracle_bounds(curves, table)
+    rows += _variants(curves)
+    return rows

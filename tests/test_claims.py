@@ -1,0 +1,93 @@
+"""The paper's claims (g2a.claims) on hand-made eval CSVs: each claim holds or fails on the numbers."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from test_paper import write_eval
+
+from g2a.claims import PaperNumbers, claims_table
+from g2a.paper import Runs
+
+GO = {2: 0.50, 3: 0.45, 4: 0.40}
+
+
+def runs(tmp_path: Path, **curves: dict[float, float]) -> list[Runs]:
+    """One run per keyword (underscores become spaces and dashes as the method names need)."""
+    names = {"ground_only": "Ground-only", "pseudo_labeling": "Pseudo-Labeling", "classmix": "ClassMix",
+             "ours": "Ours", "oracle": "Oracle", "ours_ema": "Ours + ema_teacher"}
+    return [Runs(names.get(key, key), (write_eval(tmp_path / f"{key}.csv", curve),)) for key, curve in curves.items()]
+
+
+def by_claim(table: list[dict[str, object]]) -> dict[str, dict[str, object]]:
+    return {str(row["claim"]): row for row in table}
+
+
+def test_each_claim_of_the_main_table_holds_or_fails_on_its_numbers(tmp_path: Path) -> None:
+    main = runs(tmp_path, ground_only=GO, pseudo_labeling={2: 0.5, 3: 0.45, 4: 0.41},
+                classmix={2: 0.4, 3: 0.4, 4: 0.4}, ours={2: 0.48, 3: 0.5, 4: 0.6},
+                ours_ema={2: 0.48, 3: 0.5, 4: 0.59}, oracle={2: 0.7, 3: 0.7, 4: 0.7})
+    rows = by_claim(claims_table(main))
+    falls = rows["1. Ground-only falls steadily with height (2 to 4 m)"]
+    assert falls["holds"] == "yes" and "-20.0% from 2 to 4 m; 2 of 2 steps down, the largest -11.1%" in str(
+        falls["measured"])
+    above = rows["2. Ours above Ground-only at every height from 3 m up"]
+    assert above["holds"] == "yes" and "under 3 m, not at 2 m (-4.0%)" in str(above["measured"])
+    mean_rai = rows["2. mean RAI of Ours against Ground-only at least the paper's"]
+    assert mean_rai["measured"] == "+17.0%" and mean_rai["paper"] == "+20.8%" and mean_rai["holds"] == "no"
+    assert rows["2. RAI of Ours at the top height (4 m) at least the paper's"]["holds"] == "yes"  # +50 %
+    assert rows["3. Ours above Pseudo-Labeling on the mean over heights"]["holds"] == "yes"
+    assert rows["3. Pseudo-Labeling below Ground-only on the mean, as in the paper"]["holds"] == "no"  # +0.7 %
+    assert rows["3. ClassMix below Ground-only on the mean, as in the paper"]["holds"] == "yes"
+    assert rows["5. the Oracle bounds every method at every height"]["holds"] == "yes"
+    closed = rows["5. share of the Ground-only to Oracle gap that Ours closes"]
+    assert closed["measured"] == "30.7%"  # (0.5267 - 0.45) / (0.7 - 0.45), the main table's rounded means
+    assert rows["beyond the paper: Ours + ema_teacher above Ours on the mean (kept if so)"]["holds"] == "no"
+    assert not any(str(claim).startswith("4.") for claim in rows)  # no ablations given
+
+
+def test_a_dip_at_one_height_or_an_oracle_beaten_fails_its_claim(tmp_path: Path) -> None:
+    main = runs(tmp_path, ground_only={2: 0.5, 3: 0.52, 4: 0.4}, ours={2: 0.6, 3: 0.5, 4: 0.75},
+                oracle={2: 0.7, 3: 0.7, 4: 0.7})
+    rows = by_claim(claims_table(main, paper=PaperNumbers(from_height=2)))
+    assert rows["1. Ground-only falls steadily with height (2 to 4 m)"]["holds"] == "no"  # 2 -> 3 m rises
+    above = rows["2. Ours above Ground-only at every height from 2 m up"]
+    assert above["holds"] == "no" and "not at 3 m (-3.8%)" in str(above["measured"])
+    bound = rows["5. the Oracle bounds every method at every height"]
+    assert bound["holds"] == "no" and bound["measured"] == "not: Ours at 4 m"
+
+
+def test_ablation_claims_compare_the_chains_they_are_named_for(tmp_path: Path) -> None:
+    main = runs(tmp_path, ground_only=GO, ours={2: 0.5, 3: 0.5, 4: 0.5})
+    ablations = runs(tmp_path / "ablations", ground_only=GO, ours={2: 0.5, 3: 0.5, 4: 0.5},
+                     every_2={2: 0.5, 3: 0.5, 4: 0.5}, every_3={2: 0.5, 3: 0.5, 4: 0.51},
+                     plain={2: 0.4, 3: 0.4, 4: 0.4}, no_nn={2: 0.6, 3: 0.6, 4: 0.6})
+    rows = by_claim(claims_table(main, ablations, {1: "Ours", 2: "every_2", 3: "every_3"},
+                                 {"MixView": "plain", "nearest-neighbour pseudo-labelling": "no_nn"}))
+    sampling = rows["4. denser sampling helps (1 m ≥ 2 m ≥ 3 m intervals)"]
+    assert sampling["holds"] == "no" and sampling["measured"] == "0.500 ≥ 0.500 ≥ 0.503"
+    assert rows["4. MixView helps"]["holds"] == "yes"
+    assert rows["4. nearest-neighbour pseudo-labelling helps"] == {
+        "claim": "4. nearest-neighbour pseudo-labelling helps", "measured": "0.500 with, 0.600 without (no_nn)",
+        "paper": "yes", "holds": "no"}
+    with pytest.raises(ValueError, match="ablation runs missing"):
+        claims_table(main, ablations, without={"MixView": "missing"})
+    with pytest.raises(ValueError, match="a run named 'Ours'"):
+        claims_table(runs(tmp_path, ground_only=GO))
+
+
+def test_cli_reads_the_papers_numbers_and_refuses_unknown_ones(tmp_path: Path,
+                                                               capsys: pytest.CaptureFixture[str]) -> None:
+    from g2a.cli import main
+
+    go, ours = (write_eval(tmp_path / f"{n}.csv", c) for n, c in (("go", GO), ("ours", {2: 0.5, 3: 0.5, 4: 0.5})))
+    out = tmp_path / "claims.md"
+    assert main(["paper", "claims", "--run", f"Ground-only={go}", "--run", f"Ours={ours}", "--paper",
+                 "rai_mean=0.1", "--markdown", str(out)]) == 0
+    lines = out.read_text().splitlines()
+    assert lines[0] == "| claim | measured | paper | holds |"
+    assert "| 2. mean RAI of Ours against Ground-only at least the paper's | +11.1% | +10.0% | yes |" in lines
+    assert main(["paper", "claims", "--run", f"Ground-only={go}", "--run", f"Ours={ours}", "--paper",
+                 "rai_men=0.1"]) == 2
+    assert "--paper rai_men: not one of from_height, ground_only_drop, rai_mean, rai_top" in capsys.readouterr().err
