@@ -1,5 +1,6 @@
 # Shared helpers of the rules: every path and decision comes from g2a.workflow (testable without Snakemake).
 import json
+import shlex
 from pathlib import Path
 
 from g2a.config import dataset_spec
@@ -132,17 +133,22 @@ def paper_plan(wildcards):
         raise ValueError(str(error)) from None
 
 
+def pair_args(flag, pairs):
+    """`FLAG 'KEY=VALUE'` shell arguments, one per (key, value), each quoted for the shell."""
+    return " ".join(f"{flag} " + shlex.quote(f"{key}={value}") for key, value in pairs)
+
+
 def run_args(runs, flag="--run"):
     """`--run NAME=CSV,CSV` arguments of (name, paths) rows (or another flag's)."""
-    return " ".join(f"{flag} '{name}={','.join(str(p) for p in paths)}'" for name, paths in runs)
+    return pair_args(flag, ((name, ",".join(str(p) for p in paths)) for name, paths in runs))
 
 
 def claim_args(plan):
     """`--interval`, `--without` and `--paper` arguments of the claims (g2a.workflow.PaperPlan)."""
     sampling, without = plan.claim_ablations()
-    return " ".join([f"--interval {k}={name}" for k, name in sampling.items()]
-                    + [f"--without '{part}={name}'" for part, name in without.items()]
-                    + [f"--paper {key}={value:g}" for key, value in plan.claim_numbers().items()])
+    numbers = ((key, f"{value:g}") for key, value in plan.claim_numbers().items())
+    return " ".join([pair_args("--interval", sampling.items()), pair_args("--without", without.items()),
+                     pair_args("--paper", numbers)])
 
 
 def run_inputs(runs):

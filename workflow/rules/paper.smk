@@ -65,7 +65,7 @@ rule paper_adaptability:
         plot=report("results/{dataset}/paper/adaptability.png", caption="../report/adaptability.rst",
                     category="Paper"),
     params:
-        curves=lambda wc: " ".join(f"--curve '{m}@{h:g}={p}'" for m, h, p in paper_plan(wc).adaptability_curves()),
+        curves=lambda wc: pair_args("--curve", ((f"{m}@{h:g}", p) for m, h, p in paper_plan(wc).adaptability_curves())),
         code=source_hash("eval"),
     log:
         "results/{dataset}/logs/paper/adaptability.log",
@@ -92,7 +92,7 @@ rule paper_progression:
         plot=report("results/{dataset}/paper/progression.png", caption="../report/progression.rst",
                     category="Paper"),
     params:
-        stages=lambda wc: " ".join(f"--stage {i}={p}" for i, p in paper_plan(wc).progression().items()),
+        stages=lambda wc: pair_args("--stage", paper_plan(wc).progression().items()),
         code=source_hash("eval"),
     log:
         "results/{dataset}/logs/paper/progression.log",
@@ -144,7 +144,7 @@ rule paper_per_class:
         table=report("results/{dataset}/paper/per_class.csv", caption="../report/per_class.rst", category="Paper"),
         markdown="results/{dataset}/paper/per_class.md",
     params:
-        evals=lambda wc: " ".join(f"--eval '{n}={p}'" for n, p in paper_plan(wc).per_class().items()),
+        evals=lambda wc: pair_args("--eval", paper_plan(wc).per_class().items()),
         code=source_hash("eval"),
     log:
         "results/{dataset}/logs/paper/per_class.log",
@@ -197,8 +197,8 @@ rule paper_qualitative:
         report("results/{dataset}/paper/qualitative.png", caption="../report/qualitative.rst", category="Paper"),
     params:
         config=CONFIG_FILE,
-        models=lambda wc: " ".join(f"--model '{n}={p}'" for n, p in paper_plan(wc).qualitative_models().items()),
-        stores=lambda wc: " ".join(f"--store '{n}={p}'" for n, p in paper_plan(wc).qualitative_stores()),
+        models=lambda wc: pair_args("--model", paper_plan(wc).qualitative_models().items()),
+        stores=lambda wc: pair_args("--store", paper_plan(wc).qualitative_stores()),
         frames=lambda wc: paper_plan(wc).qualitative_frames(),
         code=source_hash("eval"),
     log:
@@ -223,7 +223,7 @@ rule paper:
     output:
         "results/{dataset}/paper/index.md",
     params:
-        sections=lambda wc: " ".join(f"--section '{t}=results/{wc.dataset}/paper/{f}'" for t, f in PAPER_SECTIONS),
+        sections=lambda wc: pair_args("--section", ((t, f"results/{wc.dataset}/paper/{f}") for t, f in PAPER_SECTIONS)),
     log:
         "results/{dataset}/logs/paper/index.log",
     benchmark:
