@@ -8,6 +8,7 @@ different days; a job never run shows up as missing, not as zero. Run it in the 
 Example (the whole paper target, three seeds, as config/config.yaml):
   python benchmarks/job_times.py results/synth/paper/index.md
   python benchmarks/job_times.py results/synth/paper/main_table.csv -- --configfile config/one_seed.yaml
+  python benchmarks/job_times.py results/synth/paper/index.md --markdown results/synth/benchmarks/paper_times.md
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ def parse_args() -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("targets", nargs="+", help="Snakemake targets; after `--`, Snakemake's own options")
     parser.add_argument("--workdir", type=Path, default=Path("."), help="checkout holding results/")
+    parser.add_argument("--markdown", type=Path, help="also write the table here (e.g. for a README include block)")
     args, rest = parser.parse_known_args()
     args.snakemake_args = [a for a in rest if a != "--"]
     return args
@@ -70,9 +72,8 @@ def group_of(benchmark: Path) -> tuple[str, str]:
     return run, kind
 
 
-def main() -> None:
-    args = parse_args()
-    benchmarks = target_benchmarks(args.targets, args.snakemake_args, args.workdir)
+def time_table(benchmarks: list[Path], workdir: Path) -> list[str]:
+    """Markdown lines: jobs, missing jobs and minutes of each kind per run, a total row and a summary line."""
     seconds: dict[str, dict[str, float]] = {}
     jobs: dict[str, int] = defaultdict(int)
     missing: dict[str, int] = defaultdict(int)
@@ -80,27 +81,36 @@ def main() -> None:
         run, kind = group_of(benchmark)
         seconds.setdefault(run, dict.fromkeys(KINDS, 0.0))
         jobs[run] += 1
-        path = args.workdir / benchmark
+        path = workdir / benchmark
         if path.is_file():
             seconds[run][kind] += job_seconds(path)
         else:
             missing[run] += 1
     header = ["run", "jobs", "missing", *(f"{k} min" for k in KINDS), "total min"]
-    print("| " + " | ".join(header) + " |")
-    print("|" + "---|" * len(header))
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     totals = dict.fromkeys(KINDS, 0.0)
     for run in sorted(seconds):
         for kind in KINDS:
             totals[kind] += seconds[run][kind]
         cells = [f"{seconds[run][k] / 60:.1f}" for k in KINDS]
-        print(f"| {run} | {jobs[run]} | {missing[run]} | " + " | ".join(cells)
-              + f" | {sum(seconds[run].values()) / 60:.1f} |")
+        lines.append(f"| {run} | {jobs[run]} | {missing[run]} | " + " | ".join(cells)
+                     + f" | {sum(seconds[run].values()) / 60:.1f} |")
     cells = [f"{totals[k] / 60:.1f}" for k in KINDS]
-    print(f"| all | {sum(jobs.values())} | {sum(missing.values())} | " + " | ".join(cells)
-          + f" | {sum(totals.values()) / 60:.1f} |")
+    lines.append(f"| all | {sum(jobs.values())} | {sum(missing.values())} | " + " | ".join(cells)
+                 + f" | {sum(totals.values()) / 60:.1f} |")
     total = sum(totals.values())
-    print(f"\n{sum(jobs.values())} jobs, {sum(missing.values())} not run yet; "
-          f"measured jobs add up to {total / 3600:.2f} h ({total:.0f} s)")
+    lines += ["", f"{sum(jobs.values())} jobs, {sum(missing.values())} not run yet; "
+                  f"measured jobs add up to {total / 3600:.2f} h ({total:.0f} s)"]
+    return lines
+
+
+def main() -> None:
+    args = parse_args()
+    lines = time_table(target_benchmarks(args.targets, args.snakemake_args, args.workdir), args.workdir)
+    print("\n".join(lines))
+    if args.markdown:
+        args.markdown.parent.mkdir(parents=True, exist_ok=True)
+        args.markdown.write_text("\n".join(lines) + "\n")
 
 
 if __name__ == "__main__":
