@@ -1,7 +1,7 @@
 """The paper's claims (Sec. V), checked on the measured evaluations: one row per claim with what was
 measured, the paper's number where it states one, and whether the claim holds here.
 
-The claims are the ones the reproduction is asked to show (README, "What the paper's claims become here"):
+The claims are the ones the reproduction checks (README, "Reproducing the paper's experiments"):
 1. Ground-only falls steadily with height; 2. Ours beats Ground-only at every height from `from_height` up,
 with at least the paper's mean RAI and RAI at the top height; 3. Ours beats Pseudo-Labeling and ClassMix
 (and whether those two fall below Ground-only, as in the paper); 4. denser sampling, MixView and
