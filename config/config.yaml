@@ -89,7 +89,8 @@ model:                    # DeepLabV3+ (segmentation_models_pytorch)
   output_stride: 16
 
 train:                    # every stage N_i (Algorithm 1); override one stage under `stages:`
-  iterations: 150         # CPU default: 2 cores run the 10-height chain in under 30 minutes
+  iterations: 300         # CPU default: 2 cores train N_2 … N_10 in about 22 min; 150 was too little a stage
+                          # (README, claim 2); config/long_stages.yaml asks whether 300 is
   batch_labelled: 8       # (x, ŷ) from Ψ_i per iteration
   batch_unlabelled: 8     # x_i from U_i per iteration (MixView)
   lr: 0.05                # CPU default: from random init, 0.05 learns what 0.01 misses in these short stages
