@@ -20,7 +20,8 @@ def merged(overlay: str) -> dict:
     return validate(config, CONFIG / overlay)
 
 
-@pytest.mark.parametrize("overlay", ["paper.yaml", "one_seed.yaml", "variant_confident.yaml", "long_stages.yaml"])
+@pytest.mark.parametrize("overlay", ["paper.yaml", "one_seed.yaml", "variant_confident.yaml", "long_stages.yaml",
+                                     "short_stages.yaml"])
 def test_overlay_validates(overlay: str) -> None:
     assert merged(overlay)["datasets"]["synth"]["heights"]
 
@@ -37,3 +38,12 @@ def test_variant_overlay_adds_a_row_beside_the_configured_variants() -> None:
     variants = merged("variant_confident.yaml")["variants"]
     assert "confident" not in base
     assert variants == {**base, "confident": {"pseudolabel": {"confidence": 0.9}}}
+
+
+def test_stage_length_overlays_change_the_chains_stages_only() -> None:
+    """short_stages.yaml is the old default (150) of every stage N_2 …; N_1 and the baselines keep theirs."""
+    base = yaml.safe_load((CONFIG / "config.yaml").read_text())
+    short = merged("short_stages.yaml")
+    assert base["train"]["iterations"] == 300 and short["train"]["iterations"] == 150
+    assert short["stages"] == base["stages"] and short["baselines"] == base["baselines"]
+    assert merged("long_stages.yaml")["ablations"]["stages_600"] == {"train": {"iterations": 600}}
