@@ -65,3 +65,15 @@ def test_page_without_blocks_is_an_error(tmp_path: Path) -> None:
     page = tmp_path / "README.md"
     page.write_text("# nothing\n")
     assert main(["readme", str(page)]) == 2
+
+
+def test_the_readme_holds_the_current_text_of_every_committed_file_it_includes() -> None:
+    """Blocks of files under docs/ (committed, unlike results/) match those files: `g2a readme` was rerun."""
+    from g2a.readme import BLOCK
+
+    repo = Path(__file__).resolve().parents[1]
+    blocks = {m.group("path"): m.group("body") for m in BLOCK.finditer((repo / "README.md").read_text())}
+    committed = {path: body for path, body in blocks.items() if path.startswith("docs/")}
+    assert committed, "the README includes no committed table"
+    for path, body in committed.items():
+        assert body == (repo / path).read_text().rstrip("\n") + "\n", f"rerun `g2a readme README.md` ({path})"
