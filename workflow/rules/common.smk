@@ -135,7 +135,7 @@ def paper_plan(wildcards):
 
 def pair_args(flag, pairs):
     """`FLAG 'KEY=VALUE'` shell arguments, one per (key, value), each quoted for the shell."""
-    return " ".join(f"{flag} " + shlex.quote(f"{key}={value}") for key, value in pairs)
+    return " ".join(f"{flag} {shlex.quote(f'{key}={value}')}" for key, value in pairs)
 
 
 def run_args(runs, flag="--run"):
