@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from g2a.metrics import rai
-from g2a.paper import Row, Runs, gap_closed, main_table, read_scores
+from g2a.paper import Row, Runs, Scores, gap_closed, main_table_of, read_runs
 
 GROUND_ONLY, OURS, ORACLE = "Ground-only", "Ours", "Oracle"
 PSEUDO_LABELING, CLASSMIX = "Pseudo-Labeling", "ClassMix"
@@ -34,11 +34,9 @@ class PaperNumbers:
     from_height: float = 3.0  # Ours above Ground-only at every height from here up
 
 
-def _per_height(runs: Runs) -> dict[float, float]:
-    """Mean over seeds of the mIoU at each flight height."""
-    scores = read_scores(runs.csvs)
-    means = scores.miou[:, scores.flight].mean(axis=0)
-    return {scores.heights[k]: float(v) for k, v in zip(scores.flight, means, strict=True)}
+def _per_height(scores: Scores) -> dict[float, float]:
+    """Flight height -> mean over seeds of the mIoU there."""
+    return {scores.heights[k]: float(v) for k, v in zip(scores.flight, scores.height_means(), strict=True)}
 
 
 def _mean(curve: Mapping[float, float]) -> float:
@@ -142,17 +140,19 @@ def claims_table(main: Sequence[Runs], ablations: Sequence[Runs] = (), sampling:
     (no Oracle, no ablations) have no row.
     """
     paper = paper or PaperNumbers()
-    curves = {r.name: _per_height(r) for r in main}
+    scores = read_runs(main)
     for name in (GROUND_ONLY, OURS):
-        if name not in curves:
+        if name not in scores:
             raise ValueError(f"the claims need a run named {name!r} among the main table's runs")
-    table = main_table(main, GROUND_ONLY)  # the RAIs and the gap closed exactly as the main table has them
+    curves = {name: _per_height(s) for name, s in scores.items()}
+    table = main_table_of(scores, GROUND_ONLY)  # the RAIs and the gap closed exactly as the main table has them
     rows = [_ground_only_falls(curves[GROUND_ONLY], paper)]
     rows += _ours_above_ground_only(curves[OURS], curves[GROUND_ONLY], {str(r["method"]): r for r in table}, paper)
     rows += _ours_above_baselines(curves)
-    ablation_curves = {r.name: _per_height(r) for r in ablations}
+    ablation_curves = {name: _per_height(s) for name, s in read_runs(ablations).items()}
     named = {*(sampling or {}).values(), *(without or {}).values()}
-    missing = sorted((named | {OURS} if named else named) - set(ablation_curves))
+    needed = named | {OURS} if named else set()  # claim 4 compares each ablation with the same seed's Ours
+    missing = sorted(needed - set(ablation_curves))
     if missing:
         raise ValueError(f"the claims name ablation runs {', '.join(missing)} that are not among the ablations")
     if ablation_curves:

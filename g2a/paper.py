@@ -46,6 +46,10 @@ class Scores:
     def test(self) -> list[int]:
         return [k for k, h in enumerate(self.heights) if math.isnan(h)]
 
+    def height_means(self) -> np.ndarray:
+        """Mean over seeds of the mIoU at each flight height (in `flight`'s order)."""
+        return self.miou[:, self.flight].mean(axis=0)
+
     def mean_over(self, columns: Sequence[int]) -> np.ndarray:
         """Per seed: the mean mIoU over these sequences."""
         return self.miou[:, list(columns)].mean(axis=1)
@@ -66,6 +70,11 @@ def read_scores(csvs: Sequence[Path]) -> Scores:
     return Scores(sequences, tuple(first[s][0] for s in sequences), miou)
 
 
+def read_runs(runs: Sequence[Runs]) -> dict[str, Scores]:
+    """Each run's scores, by run name (each CSV read once)."""
+    return {r.name: read_scores(r.csvs) for r in runs}
+
+
 def _safe_rai(value: float, reference: float) -> float:
     return rai(value, reference) if reference > 0 else float("nan")
 
@@ -76,12 +85,15 @@ def _r(value: float) -> float:
 
 def main_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list[Row]:
     """Paper Tables 3/4: mIoU per flight height, mean and std over heights, RAI of the mean and at the top."""
-    scores = {r.name: read_scores(r.csvs) for r in runs}
-    ref = scores[reference]
-    ref_flight = ref.miou[:, ref.flight].mean(axis=0)
+    return main_table_of(read_runs(runs), reference)
+
+
+def main_table_of(scores: Mapping[str, Scores], reference: str = "Ground-only") -> list[Row]:
+    """The main table of scores already read (see `main_table`)."""
+    ref_flight = scores[reference].height_means()
     table = []
     for name, s in scores.items():
-        per_height = s.miou[:, s.flight].mean(axis=0)
+        per_height = s.height_means()
         row: Row = {"method": name, "seeds": s.miou.shape[0]}
         row.update({f"{s.sequences[k]} ({s.heights[k]:g} m)": _r(v) for k, v in zip(s.flight, per_height,
                                                                                       strict=True)})
@@ -97,7 +109,7 @@ def main_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list[Row
 
 def generalisation_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list[Row]:
     """Paper Table 5: every method on the test sequence (another area, random heights), with RAI."""
-    scores = {r.name: read_scores(r.csvs) for r in runs}
+    scores = read_runs(runs)
     ref = scores[reference]
     if not ref.test:
         raise ValueError("the data set has no test sequence (datasets.<name>.test in the config)")
@@ -151,7 +163,7 @@ def progression_table(stages: Mapping[int, Path]) -> list[Row]:
 
 def ablation_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list[Row]:
     """Paper Fig. 10: mean mIoU over the flight heights and on the test sequence of each variant."""
-    scores = {r.name: read_scores(r.csvs) for r in runs}
+    scores = read_runs(runs)
     ref = scores[reference]
     ref_mean = ref.mean_over(ref.flight).mean()
     table = []
