@@ -91,3 +91,20 @@ def test_cli_reads_the_papers_numbers_and_refuses_unknown_ones(tmp_path: Path,
     assert main(["paper", "claims", "--run", f"Ground-only={go}", "--run", f"Ours={ours}", "--paper",
                  "rai_men=0.1"]) == 2
     assert "--paper rai_men: not one of from_height, ground_only_drop, rai_mean, rai_top" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    (None, "no such eval CSV"),
+    ("a,b\n1,2\n", "not an eval CSV"),  # a CSV, but not one `g2a eval` wrote
+])
+def test_a_missing_or_foreign_eval_csv_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                text: str | None, message: str) -> None:
+    from g2a.cli import main
+
+    bad = tmp_path / "ours.csv"
+    if text is not None:
+        bad.write_text(text)
+    go = write_eval(tmp_path / "go.csv", GO)
+    assert main(["paper", "claims", "--run", f"Ground-only={go}", "--run", f"Ours={bad}"]) == 2
+    error = capsys.readouterr().err
+    assert message in error and str(bad) in error

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The README's tables at 300 iterations a stage (the default since 150 proved too little a stage) from the runs finished so far,
-# until the whole paper target has been rerun at it. Run in the checkout that holds results/:
+# The README's tables at 300 iterations a stage (the current default) from the runs finished so far, until
+# the whole paper target has been rerun at it. Run in the checkout that holds results/:
 #   bash docs/default_300/make_tables.sh
 # It needs seed 0's one-seed main table (snakemake results/synth/paper/main_table.csv --configfile
 # config/one_seed.yaml) and the method's chain of seeds 1 and 2 (snakemake results/synth/seeds/{1,2}/eval_N10.csv).

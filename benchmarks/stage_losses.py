@@ -1,0 +1,51 @@
+"""The largest logged training loss of every stage of finished chains: the loss jumps the README cites.
+
+A stage's curve (`N<i>.curve.csv`, written by `g2a train`) logs the mean loss over each window of
+iterations; a jump (a class collapsing inside a stage) shows as one window far above the rest. Prints, per
+chain folder, the largest window mean of each stage N_2 … N_n and where it is.
+
+Example (the method's chain of three seeds and ema_teacher's of seed 0):
+  python benchmarks/stage_losses.py results/synth/ours results/synth/seeds/1 results/synth/seeds/2 \
+      results/synth/variants/ema_teacher
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import re
+from pathlib import Path
+
+
+def stage_curves(chain: Path) -> dict[int, Path]:
+    """Stage i -> its curve CSV, for every N_i (i >= 2) of the chain folder."""
+    found = {int(m.group(1)): path for path in chain.glob("N*.curve.csv")
+             if (m := re.fullmatch(r"N(\d+)\.curve\.csv", path.name))}
+    if not found:
+        raise SystemExit(f"{chain}: no N<i>.curve.csv (give a chain folder such as results/synth/ours)")
+    return {i: found[i] for i in sorted(found) if i >= 2}
+
+
+def largest_loss(curve: Path) -> tuple[float, int]:
+    """(largest logged window mean loss, its iteration)."""
+    with curve.open(newline="") as handle:
+        rows = list(csv.DictReader(line for line in handle if not line.startswith("#")))
+    if not rows:
+        raise SystemExit(f"{curve}: no rows; delete it and rerun the stage")
+    best = max(rows, key=lambda row: float(row["loss"]))
+    return float(best["loss"]), int(float(best["iteration"]))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("chains", nargs="+", type=Path, help="chain folders holding N<i>.curve.csv")
+    args = parser.parse_args()
+    for chain in args.chains:
+        losses = {i: largest_loss(path) for i, path in stage_curves(chain).items()}
+        top = max(losses, key=lambda i: losses[i][0])
+        cells = ", ".join(f"N{i} {loss:.2f} (it {it})" for i, (loss, it) in losses.items())
+        print(f"{chain}: largest {losses[top][0]:.2f} in N{top}; {cells}")
+
+
+if __name__ == "__main__":
+    main()
