@@ -110,7 +110,8 @@ def _oracle_bounds(curves: Mapping[str, Mapping[float, float]], table: Sequence[
 def _variants(curves: Mapping[str, Mapping[float, float]]) -> list[Row]:
     ours = _mean(curves[OURS])
     return [_row(f"beyond the paper: {name} above Ours on the mean (kept if so)",
-                 f"{_mean(curve):.3f} against {ours:.3f}", "—", _yes(_mean(curve) > ours))
+                 f"{_mean(curve):.3f} against {ours:.3f} ({rai(_mean(curve), ours):+.1%})", "—",
+                 _yes(_mean(curve) > ours))
             for name, curve in curves.items() if name.startswith(f"{OURS} + ")]
 
 
@@ -126,8 +127,8 @@ def _ablations(curves: Mapping[str, Mapping[float, float]], sampling: Mapping[in
     ours = _mean(curves[OURS])
     for part, name in without.items():
         other = _mean(curves[name])
-        rows.append(_row(f"4. {part} helps", f"{ours:.3f} with, {other:.3f} without ({name})", "yes",
-                         _yes(ours > other)))
+        measured = f"{ours:.3f} with, {other:.3f} without ({name}; {rai(ours, other):+.1%})"
+        rows.append(_row(f"4. {part} helps", measured, "yes", _yes(ours > other)))
     return rows
 
 

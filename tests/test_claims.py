@@ -43,7 +43,8 @@ def test_each_claim_of_the_main_table_holds_or_fails_on_its_numbers(tmp_path: Pa
     assert rows["5. the Oracle bounds every method at every height"]["holds"] == "yes"
     closed = rows["5. share of the Ground-only to Oracle gap that Ours closes"]
     assert closed["measured"] == "30.7%"  # (0.5267 - 0.45) / (0.7 - 0.45), the main table's rounded means
-    assert rows["beyond the paper: Ours + ema_teacher above Ours on the mean (kept if so)"]["holds"] == "no"
+    variant = rows["beyond the paper: Ours + ema_teacher above Ours on the mean (kept if so)"]
+    assert variant["holds"] == "no" and variant["measured"].endswith("(-0.6%)")
     assert not any(str(claim).startswith("4.") for claim in rows)  # no ablations given
 
 
@@ -69,7 +70,7 @@ def test_ablation_claims_compare_the_chains_they_are_named_for(tmp_path: Path) -
     assert sampling["holds"] == "no" and sampling["measured"] == "0.500 ≥ 0.500 ≥ 0.503"
     assert rows["4. MixView helps"]["holds"] == "yes"
     assert rows["4. nearest-neighbour pseudo-labelling helps"] == {
-        "claim": "4. nearest-neighbour pseudo-labelling helps", "measured": "0.500 with, 0.600 without (no_nn)",
+        "claim": "4. nearest-neighbour pseudo-labelling helps", "measured": "0.500 with, 0.600 without (no_nn; -16.7%)",
         "paper": "yes", "holds": "no"}
     with pytest.raises(ValueError, match="ablation runs missing"):
         claims_table(main, ablations, without={"MixView": "missing"})

@@ -3,24 +3,48 @@
 # the whole paper target has been rerun at it. Run in the checkout that holds results/:
 #   bash docs/default_300/make_tables.sh
 # It needs seed 0's one-seed main table (snakemake results/synth/paper/main_table.csv --configfile
-# config/one_seed.yaml) and the method's chain of seeds 1 and 2 (snakemake results/synth/seeds/{1,2}/eval_N10.csv).
+# config/one_seed.yaml) and the method's chain of seeds 1 and 2 (snakemake results/synth/seeds/{1,2}/eval_N10.csv);
+# ema_teacher's seeds 1 and 2 and the ablations (stages_600 of config/long_stages.yaml among them) join the
+# tables once their eval CSVs exist.
 set -euo pipefail
 out=docs/default_300
 R=results/synth
 three() { echo "$R/$1,$R/seeds/1/$1,$R/seeds/2/$1"; }
+ema="$R/variants/ema_teacher"
 seed0=(--run "Ground-only=$R/eval_N1.csv" --run "Pseudo-Labeling=$R/eval_pseudo_labeling.csv"
        --run "ClassMix=$R/eval_classmix.csv" --run "Ours=$R/eval_N10.csv"
-       --run "Ours + ema_teacher=$R/variants/ema_teacher/eval_N10.csv" --run "Oracle=$R/eval_oracle.csv")
+       --run "Ours + ema_teacher=$ema/eval_N10.csv" --run "Oracle=$R/eval_oracle.csv")
 seeds=(--run "Ground-only=$(three eval_N1.csv)" --run "Pseudo-Labeling=$(three eval_pseudo_labeling.csv)"
-       --run "ClassMix=$(three eval_classmix.csv)" --run "Ours=$(three eval_N10.csv)"
-       --run "Oracle=$(three eval_oracle.csv)")
+       --run "ClassMix=$(three eval_classmix.csv)" --run "Ours=$(three eval_N10.csv)")
+if [[ -f $ema/seeds/1/eval_N10.csv && -f $ema/seeds/2/eval_N10.csv ]]; then
+  seeds+=(--run "Ours + ema_teacher=$ema/eval_N10.csv,$ema/seeds/1/eval_N10.csv,$ema/seeds/2/eval_N10.csv")
+fi
+seeds+=(--run "Oracle=$(three eval_oracle.csv)")
+# The ablations finished so far (name=final eval CSV), one seed, beside seed 0's Ground-only and Ours.
+ablations=(--run "Ground-only=$R/eval_N1.csv" --run "Ours=$R/eval_N10.csv")
+parts=()
+for name_csv in stages_600=eval_N10 interval_2=eval_N5 interval_3=eval_N4 no_mixview=eval_N10 \
+                no_nearest_neighbour=eval_N10 mixview_public=eval_N10 scratch=eval_N10; do
+  name=${name_csv%%=*} csv="$R/ablations/${name}/${name_csv#*=}.csv"
+  [[ -f $csv ]] || continue
+  ablations+=(--run "$name=$csv")
+  case $name in
+    interval_2) parts+=(--interval 1=Ours --interval 2=interval_2) ;;
+    interval_3) parts+=(--interval 3=interval_3) ;;
+    no_mixview) parts+=(--without MixView=no_mixview) ;;
+    no_nearest_neighbour) parts+=(--without "nearest-neighbour pseudo-labelling=no_nearest_neighbour") ;;
+  esac
+done
 mkdir -p "$out"
 cp "$R/report/miou_table.md" "$R/report/miou_vs_height.png" "$out/"   # `make run`'s table and plot
 g2a paper main "${seed0[@]}" --markdown "$out/main_table_seed0.md" > /dev/null
 g2a paper generalisation "${seed0[@]}" --markdown "$out/generalisation_seed0.md" > /dev/null
 g2a paper main "${seeds[@]}" --markdown "$out/main_table_three_seeds.md" --plot "$out/miou_vs_height_three_seeds.png" > /dev/null
 g2a paper generalisation "${seeds[@]}" --markdown "$out/generalisation_three_seeds.md" > /dev/null
-g2a paper claims "${seeds[@]}" --markdown "$out/claims_three_seeds.md" > /dev/null
+g2a paper ablations "${ablations[@]}" --markdown "$out/ablations_seed0.md" --plot "$out/ablations_seed0.png" > /dev/null
+g2a paper claims "${seeds[@]}" "${ablations[@]/--run/--ablation}" "${parts[@]}" \
+  --markdown "$out/claims_three_seeds.md" > /dev/null
 python benchmarks/job_times.py results/synth/paper/main_table.csv --markdown "$out/one_seed_job_times.md" \
   -- --configfile config/one_seed.yaml > /dev/null
-echo "wrote $out: miou_table, miou_vs_height, main_table_seed0, generalisation_seed0, main_table_three_seeds (+ plot), generalisation_three_seeds, claims_three_seeds, one_seed_job_times"
+echo "wrote $out: miou_table, miou_vs_height, main_table_seed0, generalisation_seed0, main_table_three_seeds (+ plot),"\
+     "generalisation_three_seeds, ablations_seed0 (+ plot), claims_three_seeds, one_seed_job_times"
