@@ -31,13 +31,11 @@ test: env
 lint: env
 	$(BIN)/ruff check .
 
-# Refill the README's generated tables and figures from results/synth (after `make run` and the paper target).
+# Refill the README's generated tables and figures: the current default's (docs/default_300/, written from
+# results/synth/ by its make_tables.sh) into their include blocks; docs/default_150/ is the earlier default's, kept.
 readme: env
+	PATH="$(CURDIR)/$(BIN):$$PATH" bash docs/default_300/make_tables.sh
 	$(BIN)/g2a readme README.md
-	cp results/synth/report/miou_vs_height.png docs/miou_vs_height.png
-	cp results/synth/paper/miou_vs_height.png docs/paper_miou_vs_height.png
-	cp results/synth/paper/progression.png docs/paper_progression.png
-	cp results/synth/paper/qualitative.png docs/paper_qualitative.png
 
 # Regenerate environment.lock from pyproject.toml (every runtime and test dependency, pinned).
 lock:

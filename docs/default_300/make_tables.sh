@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # The README's tables at 300 iterations a stage (the current default) from the runs finished so far, until
 # the whole paper target has been rerun at it. Run in the checkout that holds results/:
-#   bash docs/default_300/make_tables.sh
+#   bash docs/default_300/make_tables.sh             # every table below
+#   bash docs/default_300/make_tables.sh ablations   # only the ablation table, its plot and claims_seed0
 # It needs seed 0's one-seed main table (snakemake results/synth/paper/main_table.csv --configfile
 # config/one_seed.yaml) and the method's chain of seeds 1 and 2 (snakemake results/synth/seeds/{1,2}/eval_N10.csv);
 # ema_teacher's seeds 1 and 2 and the ablations (stages_600 of config/long_stages.yaml among them) join the
-# tables once their eval CSVs exist.
+# tables once their eval CSVs exist. `ablations` needs only seed 0's chain (results/synth/eval_N{1,10}.csv)
+# and the ablations' chains (snakemake results/synth/ablations/<name>/eval_N<i>.csv).
 set -euo pipefail
 out=docs/default_300
 R=results/synth
@@ -36,15 +38,21 @@ for name_csv in stages_600=eval_N10 interval_2=eval_N5 interval_3=eval_N4 no_mix
   esac
 done
 mkdir -p "$out"
+# Claim 4 compares each ablation with the same seed's Ours: seed 0's claims, beside the ablation table.
+g2a paper ablations "${ablations[@]}" --markdown "$out/ablations_seed0.md" --plot "$out/ablations_seed0.png" > /dev/null
+g2a paper claims --run "Ground-only=$R/eval_N1.csv" --run "Ours=$R/eval_N10.csv" \
+  "${ablations[@]/--run/--ablation}" "${parts[@]}" --markdown "$out/claims_seed0.md" > /dev/null
+if [[ ${1:-} == ablations ]]; then
+  echo "wrote $out: ablations_seed0 (+ plot), claims_seed0"
+  exit 0
+fi
 cp "$R/report/miou_table.md" "$R/report/miou_vs_height.png" "$out/"   # `make run`'s table and plot
 g2a paper main "${seed0[@]}" --markdown "$out/main_table_seed0.md" > /dev/null
 g2a paper generalisation "${seed0[@]}" --markdown "$out/generalisation_seed0.md" > /dev/null
 g2a paper main "${seeds[@]}" --markdown "$out/main_table_three_seeds.md" --plot "$out/miou_vs_height_three_seeds.png" > /dev/null
 g2a paper generalisation "${seeds[@]}" --markdown "$out/generalisation_three_seeds.md" > /dev/null
-g2a paper ablations "${ablations[@]}" --markdown "$out/ablations_seed0.md" --plot "$out/ablations_seed0.png" > /dev/null
-g2a paper claims "${seeds[@]}" "${ablations[@]/--run/--ablation}" "${parts[@]}" \
-  --markdown "$out/claims_three_seeds.md" > /dev/null
+g2a paper claims "${seeds[@]}" --markdown "$out/claims_three_seeds.md" > /dev/null
 python benchmarks/job_times.py results/synth/paper/main_table.csv --markdown "$out/one_seed_job_times.md" \
   -- --configfile config/one_seed.yaml > /dev/null
 echo "wrote $out: miou_table, miou_vs_height, main_table_seed0, generalisation_seed0, main_table_three_seeds (+ plot),"\
-     "generalisation_three_seeds, ablations_seed0 (+ plot), claims_three_seeds, one_seed_job_times"
+     "generalisation_three_seeds, ablations_seed0 (+ plot), claims_seed0, claims_three_seeds, one_seed_job_times"
