@@ -1,4 +1,4 @@
-# The paper's setting, for GPU users: snakemake --configfile config/paper.yaml results/airsim/eval_N10.csv
+# The paper's setting, for GPU users: snakemake results/airsim/eval_N10.csv --configfile config/paper.yaml
 # (extends config/config.yaml; needs the real AirSim-Drone / AIRs-Street data, see README "Data").
 # As the authors' code: DeepLabV3+ ResNet-101, output stride 16, SGD 0.01 / 0.9 / 1e-4, poly 0.9,
 # batch 8 + 8 (AirSim-Drone), colour jitter 0.5 and flips, 500 "epochs" x 150 iterations a stage, every

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -47,3 +48,33 @@ def test_stage_length_overlays_change_the_chains_stages_only() -> None:
     assert base["train"]["iterations"] == 300 and short["train"]["iterations"] == 150
     assert short["stages"] == base["stages"] and short["baselines"] == base["baselines"]
     assert merged("long_stages.yaml")["ablations"]["stages_600"] == {"train": {"iterations": 600}}
+
+
+# a config file, then on the same line (or, in wrapped Markdown prose, the next) a word that is not an option
+TARGET_AFTER = r"--configfile\s+(?P<file>\S+\.ya?ml){gap}(?P<next>[^\s`\\>|;&)#-][^\s`]*)"
+DOCUMENTED = {"same line": re.compile(TARGET_AFTER.format(gap="[ \t]+")),
+              "wrapped": re.compile(TARGET_AFTER.format(gap="(?:[ \t]+|[ \t]*\n[ \t]*)"))}
+
+
+def documented_command_files(repo: Path) -> list[Path]:
+    """The files whose text shows snakemake commands to copy: README, configs, scripts, Makefile."""
+    return [repo / "README.md", repo / "Makefile", *sorted((repo / "config").glob("*.yaml")),
+            *sorted((repo / "docs").rglob("*.sh")), *sorted((repo / "benchmarks").glob("*.py"))]
+
+
+def test_snakemake_reads_every_word_after_configfile_as_a_config_file() -> None:
+    """Why the check below exists: `--configfile a.yaml target` makes the target a config file."""
+    from snakemake.cli import get_argument_parser
+
+    parsed = get_argument_parser().parse_args(["--configfile", "config/one_seed.yaml", "results/x.csv"])
+    assert not parsed.targets and [str(p) for p in parsed.configfile] == ["config/one_seed.yaml", "results/x.csv"]
+    parsed = get_argument_parser().parse_args(["results/x.csv", "--configfile", "config/one_seed.yaml"])
+    assert parsed.targets == ["results/x.csv"]
+
+
+def test_no_documented_command_puts_a_target_after_configfile() -> None:
+    repo = CONFIG.parent
+    wrong = [f"{path.relative_to(repo)}: --configfile {m['file']} {m['next']}"
+             for path in documented_command_files(repo)
+             for m in DOCUMENTED["wrapped" if path.suffix == ".md" else "same line"].finditer(path.read_text())]
+    assert not wrong, "put the targets before --configfile:\n" + "\n".join(wrong)
