@@ -2,7 +2,7 @@
 # The README's tables at 300 iterations a stage (the current default) from the runs finished so far, until
 # the whole paper target has been rerun at it. Run in the checkout that holds results/:
 #   bash docs/default_300/make_tables.sh             # every table below
-#   bash docs/default_300/make_tables.sh ablations   # only the ablation table, its plot and claims_seed0
+#   bash docs/default_300/make_tables.sh ablations   # only the ablation tables, plot, claims_seed0 and job times
 # It needs seed 0's one-seed main table (snakemake results/synth/paper/main_table.csv --configfile
 # config/one_seed.yaml) and the method's chain of seeds 1 and 2 (snakemake results/synth/seeds/{1,2}/eval_N10.csv);
 # ema_teacher's seeds 1 and 2 and the ablations (stages_600 of config/long_stages.yaml among them) join the
@@ -23,13 +23,16 @@ if [[ -f $ema/seeds/1/eval_N10.csv && -f $ema/seeds/2/eval_N10.csv ]]; then
 fi
 seeds+=(--run "Oracle=$(three eval_oracle.csv)")
 # The ablations finished so far (name=final eval CSV), one seed, beside seed 0's Ground-only and Ours.
-ablations=(--run "Ground-only=$R/eval_N1.csv" --run "Ours=$R/eval_N10.csv")
+seed0_chain=(--run "Ground-only=$R/eval_N1.csv" --run "Ours=$R/eval_N10.csv")
+ablations=("${seed0_chain[@]}")
+targets=("$R/eval_N1.csv" "$R/eval_N10.csv")
 parts=()
 for name_csv in stages_600=eval_N10 interval_2=eval_N5 interval_3=eval_N4 no_mixview=eval_N10 \
                 no_nearest_neighbour=eval_N10 mixview_public=eval_N10 scratch=eval_N10; do
   name=${name_csv%%=*} csv="$R/ablations/${name}/${name_csv#*=}.csv"
   [[ -f $csv ]] || continue
   ablations+=(--run "$name=$csv")
+  targets+=("$csv")
   case $name in
     interval_2) parts+=(--interval 1=Ours --interval 2=interval_2) ;;
     interval_3) parts+=(--interval 3=interval_3) ;;
@@ -40,10 +43,13 @@ done
 mkdir -p "$out"
 # Claim 4 compares each ablation with the same seed's Ours: seed 0's claims, beside the ablation table.
 g2a paper ablations "${ablations[@]}" --markdown "$out/ablations_seed0.md" --plot "$out/ablations_seed0.png" > /dev/null
-g2a paper claims --run "Ground-only=$R/eval_N1.csv" --run "Ours=$R/eval_N10.csv" \
-  "${ablations[@]/--run/--ablation}" "${parts[@]}" --markdown "$out/claims_seed0.md" > /dev/null
+g2a paper main "${ablations[@]}" --markdown "$out/ablations_per_height_seed0.md" > /dev/null
+g2a paper claims "${seed0_chain[@]}" "${ablations[@]/--run/--ablation}" "${parts[@]}" \
+  --markdown "$out/claims_seed0.md" > /dev/null
+python benchmarks/job_times.py "${targets[@]}" --markdown "$out/ablation_job_times.md" \
+  -- --configfile config/long_stages.yaml > /dev/null   # the overlay adds stages_600 and changes nothing else
 if [[ ${1:-} == ablations ]]; then
-  echo "wrote $out: ablations_seed0 (+ plot), claims_seed0"
+  echo "wrote $out: ablations_seed0 (+ plot), ablations_per_height_seed0, claims_seed0, ablation_job_times"
   exit 0
 fi
 cp "$R/report/miou_table.md" "$R/report/miou_vs_height.png" "$out/"   # `make run`'s table and plot
@@ -55,4 +61,5 @@ g2a paper claims "${seeds[@]}" --markdown "$out/claims_three_seeds.md" > /dev/nu
 python benchmarks/job_times.py results/synth/paper/main_table.csv --markdown "$out/one_seed_job_times.md" \
   -- --configfile config/one_seed.yaml > /dev/null
 echo "wrote $out: miou_table, miou_vs_height, main_table_seed0, generalisation_seed0, main_table_three_seeds (+ plot),"\
-     "generalisation_three_seeds, ablations_seed0 (+ plot), claims_seed0, claims_three_seeds, one_seed_job_times"
+     "generalisation_three_seeds, ablations_seed0 (+ plot), ablations_per_height_seed0, claims_seed0,"\
+     "ablation_job_times, claims_three_seeds, one_seed_job_times"
