@@ -252,6 +252,32 @@ def run_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def register_eval_shards(sub: argparse._SubParsersAction, add_config: AddConfig) -> None:
+    p = sub.add_parser("eval-shards", help="how right label shards are: their mIoU against the frames' true labels")
+    add_config(p)
+    p.add_argument("--dataset", required=True, help="data set of the shards (its class names head the columns)")
+    p.add_argument("--shard", action="append", required=True, help="a label shard X<i>_by_N<j>.h5; repeatable")
+    p.add_argument("--out", required=True, help="CSV to write: a row per shard")
+    p.add_argument("--markdown", help="also write a table per height (X_i by N_(i-1) against X_i by N_i) here")
+    p.set_defaults(func=run_eval_shards)
+
+
+def run_eval_shards(args: argparse.Namespace) -> int:
+    from g2a.evaluate import evaluate_shard, pseudolabel_quality_table, write_shard_quality_csv
+    from g2a.io import atomic_path
+    from g2a.report import markdown_table
+
+    classes, shards = _spec(args).classes, [Path(shard) for shard in args.shard]
+    rows = [evaluate_shard(shard, classes) for shard in shards]
+    write_shard_quality_csv(Path(args.out), rows, shards)
+    for row in rows:
+        print(f"{row['shard']:>12}  {row['height']:>5}  mIoU {row['miou']:.4f}  coverage {row['coverage']:.3f}")
+    if args.markdown:
+        with atomic_path(args.markdown) as tmp:
+            tmp.write_text(markdown_table(pseudolabel_quality_table(rows)))
+    return 0
+
+
 # --- plot --------------------------------------------------------------------------------------------
 def register_plot(sub: argparse._SubParsersAction, add_config: AddConfig) -> None:
     p = sub.add_parser("plot", help="mIoU-vs-height plot and summary table of eval CSVs")
@@ -314,4 +340,4 @@ def run_readme(args: argparse.Namespace) -> int:
 from g2a.paper_commands import register_paper  # noqa: E402  (its own module: the paper's tables and figures)
 
 REGISTRY = [register_synth, register_prepare, register_inspect, register_pseudolabel, register_train, register_eval,
-            register_plot, register_paper, register_provenance, register_readme]
+            register_eval_shards, register_plot, register_paper, register_provenance, register_readme]

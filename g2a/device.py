@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import platform
 import random
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -42,6 +44,26 @@ def resolve_device(name: str = "auto") -> torch.device:
                               fix=f"use cuda:0 .. cuda:{count - 1} or `device: auto`")
         return device
     raise ConfigError(f"unknown device {name!r} (key device)", fix="use auto, cpu, cuda or cuda:N")
+
+
+def hardware(device: torch.device) -> dict[str, str | int]:
+    """What a model was computed on: device, CPU model, torch build and threads. Float results differ in their
+    last bits between CPUs (and GPUs), and training lets those bits grow: the same seed on another machine is
+    another run."""
+    name = torch.cuda.get_device_name(device) if device.type == "cuda" else "cpu"
+    return {"device": f"{device.type}: {name}" if device.type == "cuda" else "cpu", "cpu": cpu_model(),
+            "torch": torch.__version__, "threads": torch.get_num_threads()}
+
+
+def cpu_model() -> str:
+    """The CPU's model name (Linux /proc/cpuinfo; elsewhere platform.processor())."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.partition(":")[2].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
 
 
 def set_threads(n: int) -> None:

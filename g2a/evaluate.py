@@ -1,9 +1,12 @@
-"""Evaluate a checkpoint on labelled frame stores: one confusion matrix per sequence -> IoU, mIoU."""
+"""Evaluate a checkpoint on labelled frame stores, or a label shard against its frames' true labels:
+one confusion matrix per sequence (or shard) -> IoU, mIoU."""
 
 from __future__ import annotations
 
 import csv
 import json
+import re
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -12,8 +15,10 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from g2a.data.shard import check_shard_matches, read_label_shard
 from g2a.data.store import read_frame_store
 from g2a.device import resolve_precision
+from g2a.errors import DataError
 from g2a.inference import model_from_checkpoint, predict_batches
 from g2a.io import atomic_path, sha256_file
 from g2a.metrics import ConfusionMatrix, iou_per_class, mean_iou, pixel_accuracy
@@ -63,12 +68,23 @@ def write_eval_csv(path: Path, rows: list[dict[str, Any]], checkpoint: Path, mod
     """Write the rows as CSV; a first `#` line records the provenance (read with comment='#')."""
     attrs = provenance_attrs(kind="eval", config={"model": model_name},
                              inputs={str(checkpoint): sha256_file(checkpoint)})
+    return _write_rows(path, [{"model": model_name, **row} for row in rows], attrs)
+
+
+def write_shard_quality_csv(path: Path, rows: list[dict[str, Any]], shards: Sequence[Path]) -> Path:
+    """Write `evaluate_shard` rows as CSV, a first `#` line recording the shards measured."""
+    attrs = provenance_attrs(kind="shard_quality", config={},
+                             inputs={str(shard): sha256_file(shard) for shard in shards})
+    return _write_rows(path, rows, attrs)
+
+
+def _write_rows(path: Path, rows: list[dict[str, Any]], attrs: dict[str, Any]) -> Path:
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as handle:
         handle.write(f"# g2a provenance: {json.dumps(attrs, sort_keys=True)}\n")
-        writer = csv.DictWriter(handle, fieldnames=["model", *rows[0].keys()])
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
         writer.writeheader()
         for row in rows:
-            writer.writerow({"model": model_name, **{k: _fmt(v) for k, v in row.items()}})
+            writer.writerow({k: _fmt(v) for k, v in row.items()})
     return path
 
 
@@ -76,3 +92,66 @@ def _fmt(value: Any) -> Any:
     if isinstance(value, float):
         return "" if np.isnan(value) else f"{value:.6f}"
     return value
+
+
+SHARD_NAME = re.compile(r"X(?P<height_index>\d+)_by_N(?P<producer>\d+)")
+
+
+def evaluate_shard(path: Path, classes: Sequence[str]) -> dict[str, Any]:
+    """How right a label shard's pseudo-labels are: a row like `evaluate`'s, against its frame store's true labels.
+
+    Pixels the shard leaves unlabelled (the ignore index, from `pseudolabel.confidence`) are not counted;
+    `coverage` is the share of the frames' labelled pixels that the shard labels.
+    """
+    shard = read_label_shard(path)
+    store = Path(str(shard.attrs.get("frame_store", "")))
+    if not store.is_file():
+        raise DataError(f"the frame store it labels, {store}, is missing", path=path,
+                        fix="rebuild it with the workflow (or g2a prepare), or delete the shard")
+    frames = read_frame_store(store)
+    check_shard_matches(shard, path, frames.attrs)
+    if frames.labels is None:
+        raise DataError(f"its frame store {store} holds no true labels to measure the pseudo-labels against",
+                        path=path, fix="measure shards of labelled flight frames only (the AirSim-Drone layout and "
+                        "the synthetic default label them; AIRs-Street's unlabelled frames do not)")
+    ignore_index = int(frames.attrs["ignore_index"])
+    predicted, truth = shard.labels.copy(), frames.labels.copy()
+    unlabelled = predicted == ignore_index
+    predicted[unlabelled], truth[unlabelled] = 0, ignore_index  # not counted: the shard gives no label there
+    matrix = ConfusionMatrix(len(classes), ignore_index)
+    matrix.update(predicted, truth)
+    counted = int(np.count_nonzero(frames.labels != ignore_index))
+    row: dict[str, Any] = {"shard": path.stem, "height": float(shard.attrs["height"]), "frames": len(frames),
+                           "coverage": float(matrix.matrix.sum() / counted) if counted else float("nan"),
+                           "miou": mean_iou(matrix.matrix), "pixel_accuracy": pixel_accuracy(matrix.matrix)}
+    row.update({f"iou_{name}": value for name, value in zip(classes, iou_per_class(matrix.matrix), strict=True)})
+    return row
+
+
+def pseudolabel_quality_table(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """A row per height of a chain: mIoU of X_i by N_{i-1} (the nearest-neighbour label N_i trains on),
+    of X_i by N_i (N_i's re-label, which later stages train on) and the change between them."""
+    by_height: dict[int, dict[str, Any]] = {}
+    for row in rows:
+        name = SHARD_NAME.fullmatch(str(row["shard"]))
+        if name is None:
+            raise ValueError(f"{row['shard']!r} is not a chain's shard name X<i>_by_N<j>")
+        i, j = int(name["height_index"]), int(name["producer"])
+        entry = by_height.setdefault(i, {"i": i, "height": row["height"], "by_previous": float("nan"),
+                                         "by_own": float("nan")})
+        if j == i - 1:
+            entry["by_previous"] = float(row["miou"])
+        elif j == i:
+            entry["by_own"] = float(row["miou"])
+    table = []
+    for i in sorted(by_height):
+        entry = by_height[i]
+        before, after = entry["by_previous"], entry["by_own"]
+        table.append({"stage": f"N{i}", "height": f"{entry['height']:g} m",
+                      "X_i by N_(i-1)": _or_dash(before), "X_i by N_i": _or_dash(after),
+                      "change": _or_dash(after - before)})
+    return table
+
+
+def _or_dash(value: float) -> float | str:
+    return "—" if np.isnan(value) else value

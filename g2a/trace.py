@@ -54,7 +54,7 @@ def read_record(path: Path) -> Record:
     from g2a.models import load_checkpoint
 
     _, attrs = load_checkpoint(path)
-    details = {k: attrs.get(k) for k in ("stage", "dataset", "seed", "iterations")}
+    details = {k: attrs.get(k) for k in ("stage", "dataset", "seed", "iterations", "trained_on") if k in attrs}
     return Record(path, "checkpoint", attrs["g2a_version"], attrs["config_sha256"],
                   json.loads(attrs["inputs_json"]), details)
 

@@ -39,6 +39,8 @@ PAPER_SECTIONS = (
     ("Per-class IoU (Tables 8/9)", "per_class.md"),
     ("Predictions (Fig. 6/7)", "qualitative.png"),
 )
+# beyond the paper, where every height's training frames carry true labels (not AIRs-Street)
+PSEUDOLABEL_QUALITY_SECTION = ("Pseudo-label quality of the chain (beyond the paper)", "pseudolabel_quality.md")
 BASELINES = ("ground_only", "pseudo_labeling", "classmix", "oracle")
 PACKAGE_DIR = Path(__file__).resolve().parent
 
@@ -50,6 +52,7 @@ RULE_SOURCES = {
     "train": ["train", "models", "mixview.py", "losses.py", "augment.py", "data/shard.py", "device.py",
               "distributed.py"],
     "eval": ["evaluate.py", "metrics.py", "inference.py", "models", "augment.py", "device.py"],
+    "shard_quality": ["evaluate.py", "metrics.py", "data/shard.py", "data/store.py"],
 }
 
 
@@ -222,6 +225,10 @@ class Chain:
         if i - 1 >= 2:
             outputs["refresh"] = self.shard(i - 1, i - 1)
         return outputs
+
+    def shards(self) -> list[Path]:
+        """Every label shard the chain makes: X_i by N_{i-1} (i = 2..n) and N_i's re-label X_i by N_i (i < n)."""
+        return [shard for i in range(2, self.length + 1) for shard in self.pseudolabel_outputs(i).values()]
 
     def eval_targets(self) -> list[tuple[str, float, Path]]:
         """Every evaluation height of the data set and the test sequence, as (sequence, height, frame store)."""
@@ -518,4 +525,11 @@ class PaperPlan:
                  "generalisation.md", "adaptability.csv", "adaptability.md", "adaptability.png",
                  "progression.csv", "progression.md", "progression.png", "ablations.csv", "ablations.md",
                  "ablations.png", "per_class.csv", "per_class.md", "qualitative.png", "claims.csv", "claims.md"]
+        if self.has_oracle:
+            names += ["pseudolabel_quality.csv", "pseudolabel_quality.md"]
         return [self.out / name for name in names]
+
+    def sections(self) -> list[tuple[str, Path]]:
+        """(title, file) of each section of the paper target's index, in order."""
+        sections = [*PAPER_SECTIONS, PSEUDOLABEL_QUALITY_SECTION] if self.has_oracle else list(PAPER_SECTIONS)
+        return [(title, self.out / name) for title, name in sections]

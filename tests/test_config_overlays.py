@@ -22,7 +22,7 @@ def merged(overlay: str) -> dict:
 
 
 @pytest.mark.parametrize("overlay", ["paper.yaml", "one_seed.yaml", "variant_confident.yaml", "long_stages.yaml",
-                                     "short_stages.yaml"])
+                                     "short_stages.yaml", "long_ground.yaml"])
 def test_overlay_validates(overlay: str) -> None:
     assert merged(overlay)["datasets"]["synth"]["heights"]
 
@@ -48,6 +48,13 @@ def test_stage_length_overlays_change_the_chains_stages_only() -> None:
     assert base["train"]["iterations"] == 300 and short["train"]["iterations"] == 150
     assert short["stages"] == base["stages"] and short["baselines"] == base["baselines"]
     assert merged("long_stages.yaml")["ablations"]["stages_600"] == {"train": {"iterations": 600}}
+
+
+def test_long_ground_overlay_changes_n1_only() -> None:
+    base = yaml.safe_load((CONFIG / "config.yaml").read_text())
+    long_ground = merged("long_ground.yaml")
+    assert base["stages"]["1"]["iterations"] == 800 and long_ground["stages"] == {"1": {"iterations": 2400}}
+    assert {k: long_ground[k] for k in ("train", "baselines")} == {k: base[k] for k in ("train", "baselines")}
 
 
 # a config file, then on the same line (or, in wrapped Markdown prose, the next) a word that is not an option

@@ -40,7 +40,8 @@ def paper(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_every_table_and_figure_is_made(paper: Path) -> None:
     config = yaml.safe_load((REPO / "config" / "test.yaml").read_text())
     index = (paper / PAPER / "index.md").read_text()
-    for name in ("main_table", "generalisation", "adaptability", "progression", "ablations", "per_class", "claims"):
+    for name in ("main_table", "generalisation", "adaptability", "progression", "ablations", "per_class", "claims",
+                 "pseudolabel_quality"):
         assert (paper / PAPER / f"{name}.csv").is_file() and (paper / PAPER / f"{name}.md").is_file()
         assert (paper / PAPER / f"{name}.md").read_text().splitlines()[0] in index
     for name in ("miou_vs_height", "adaptability", "progression", "ablations", "qualitative"):
@@ -77,6 +78,16 @@ def test_sweeps_have_a_row_per_height_stage_and_ablation(paper: Path) -> None:
     assert [r["class"] for r in per_class] == ["Plant", "Building", "Road", "Sky", "Car", "Ground", "Fence",
                                                "Pole", "Others"]
     assert abs(sum(float(r["share"]) for r in per_class) - 1.0) < 1e-3
+
+
+def test_pseudolabel_quality_has_a_row_per_shard_of_the_chain(paper: Path) -> None:
+    lines = (paper / PAPER / "pseudolabel_quality.csv").read_text().splitlines()
+    assert lines[0].startswith("# g2a provenance:")
+    rows = list(csv.DictReader(lines[1:]))
+    assert [r["shard"] for r in rows] == ["X2_by_N1", "X3_by_N2", "X2_by_N2", "X4_by_N3", "X3_by_N3"]
+    assert all(0.0 <= float(r["miou"]) <= 1.0 and float(r["coverage"]) == 1.0 for r in rows)
+    table = (paper / PAPER / "pseudolabel_quality.md").read_text().splitlines()
+    assert [line.split(" | ")[0] for line in table[2:]] == ["| N2", "| N3", "| N4"]
 
 
 def test_claims_have_a_row_per_claim_with_its_verdict(paper: Path) -> None:

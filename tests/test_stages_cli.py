@@ -9,6 +9,7 @@ from pathlib import Path
 
 import h5py
 import pytest
+import torch
 from fixtures import fixture_config, make_airs_fixture, make_airsim_fixture, write_config
 
 from g2a.cli import main
@@ -65,6 +66,9 @@ def test_stage_chain_through_the_cli(tmp_path: Path, layout: str, capsys: pytest
     inputs = json.loads(provenance["inputs_json"])
     assert {str(uav02), str(shard), str(ground)} <= set(inputs)
     assert provenance["stage"] == "N2" and provenance["dataset"] == "fixture"
+    trained_on = provenance["trained_on"]  # the same seed on another CPU is another run: say which one
+    assert trained_on["device"] == "cpu" and trained_on["torch"] == torch.__version__ and trained_on["threads"] == 1
+    assert trained_on["cpu"] and trained_on["cpu"] != "unknown"
 
     eval_store = frames / ("uav02.h5" if layout == "airsim" else "uav02_test_gt.h5")
     out = tmp_path / "eval_N2.csv"
@@ -82,7 +86,7 @@ def test_stage_chain_through_the_cli(tmp_path: Path, layout: str, capsys: pytest
     text = "\n".join(lines)
     for made_from in (n2, shard, n1, ground, uav02):
         assert str(made_from) in text, made_from
-    assert "raw data: " in text and "CHANGED" not in text
+    assert "raw data: " in text and "CHANGED" not in text and "trained_on=" in text
 
 
 def test_shard_of_another_frame_store_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

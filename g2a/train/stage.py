@@ -28,7 +28,7 @@ from torch.nn.parallel import DistributedDataParallel
 from tqdm import tqdm
 
 from g2a.augment import color_jitter, gaussian_blur, normalize, random_hflip, to_float
-from g2a.device import Precision, resolve_precision
+from g2a.device import Precision, hardware, resolve_precision
 from g2a.distributed import (
     World,
     all_gather,
@@ -389,7 +389,7 @@ def _write_outputs(run: _Run, settings: StageSettings, model_settings: ModelSett
         inputs=job.provenance.get("inputs", {}), seed=settings.seed,
         num_classes=int(job.provenance["num_classes"]), classes=list(job.provenance["classes"]),
         dataset=str(job.provenance["dataset"]), iterations=settings.iterations, precision=run.precision.label,
-        **extra,
+        trained_on=hardware(run.device), **extra,
     )
     state = {k: v.detach().cpu().contiguous() for k, v in run.model.state_dict().items()}
     save_checkpoint(job.checkpoint, state, provenance)

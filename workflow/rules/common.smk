@@ -6,7 +6,6 @@ from pathlib import Path
 from g2a.config import dataset_spec
 from g2a.workflow import (
     MAIN_CHAIN,
-    PAPER_SECTIONS,
     Baselines,
     Chain,
     PaperPlan,

@@ -216,6 +216,33 @@ rule paper_qualitative:
         "{params.stores} --frames {params.frames} --plot {output} --threads {threads} > {log} 2>&1"
 
 
+rule paper_pseudolabel_quality:
+    """Beyond the paper: how right the main chain's pseudo-labels are at each height, before and after N_i."""
+    input:
+        shards=lambda wc: [str(p) for p in paper_plan(wc).chain().shards()],
+    output:
+        table="results/{dataset}/paper/pseudolabel_quality.csv",
+        markdown=report("results/{dataset}/paper/pseudolabel_quality.md",
+                        caption="../report/pseudolabel_quality.rst", category="Paper"),
+    params:
+        config=CONFIG_FILE,
+        shards=lambda wc, input: " ".join(f"--shard {shard}" for shard in input.shards),
+        code=source_hash("shard_quality"),
+    log:
+        "results/{dataset}/logs/paper/pseudolabel_quality.log",
+    benchmark:
+        "results/{dataset}/benchmarks/paper/pseudolabel_quality.tsv"
+    conda:
+        "../envs/g2a.yaml"
+    threads: 1
+    resources:
+        mem_mb=2000,
+        runtime=10,
+    shell:
+        "g2a eval-shards --config {params.config} --dataset {wildcards.dataset} {params.shards} "
+        "--out {output.table} --markdown {output.markdown} > {log} 2>&1"
+
+
 rule paper:
     """Every table and figure of the paper, and an index that shows the tables."""
     input:
@@ -223,7 +250,7 @@ rule paper:
     output:
         "results/{dataset}/paper/index.md",
     params:
-        sections=lambda wc: pair_args("--section", ((t, f"results/{wc.dataset}/paper/{f}") for t, f in PAPER_SECTIONS)),
+        sections=lambda wc: pair_args("--section", paper_plan(wc).sections()),
     log:
         "results/{dataset}/logs/paper/index.log",
     benchmark:

@@ -1,0 +1,117 @@
+"""Pseudo-label quality: a label shard's mIoU against the true labels of the frames it labels."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fixtures import fixture_config, make_airs_fixture, make_airsim_fixture, write_config
+
+from g2a.cli import main
+from g2a.data.shard import write_label_shard
+from g2a.data.store import read_frame_store
+from g2a.errors import DataError, StaleInputError
+from g2a.evaluate import evaluate_shard, pseudolabel_quality_table
+from g2a.metrics import mean_iou
+
+
+def _prepared(tmp_path: Path, layout: str = "airsim") -> tuple[Path, Path]:
+    """(config, frames folder) of a prepared three-height fixture."""
+    make = make_airsim_fixture if layout == "airsim" else make_airs_fixture
+    root = make(tmp_path / layout, heights=(1, 2, 3), frames=4, size=(24, 40))
+    config = write_config(tmp_path / "config.yaml",
+                          fixture_config(root, layout, resolution=(24, 40), results=tmp_path / "results"))
+    frames = tmp_path / "frames"
+    assert main(["prepare", "--config", str(config), "--dataset", "fixture", "--out", str(frames)]) == 0
+    return config, frames
+
+
+def _shard(path: Path, store: Path, labels: np.ndarray, height: float) -> Path:
+    """A shard of `labels` for `store`, with the attributes `g2a pseudolabel` records."""
+    attrs = read_frame_store(store).attrs
+    return write_label_shard(path, labels, {"frame_store": str(store), "height": height,
+                                            "frame_store_sha256": attrs["content_sha256"]})
+
+
+def _confusion_miou(predicted: np.ndarray, truth: np.ndarray, num_classes: int, ignore: int) -> float:
+    """mIoU by counting every pixel in a loop: an independent reference."""
+    cm = np.zeros((num_classes, num_classes), dtype=np.int64)
+    for p, t in zip(predicted.ravel(), truth.ravel(), strict=True):
+        if t != ignore and p != ignore:
+            cm[t, p] += 1
+    return mean_iou(cm)
+
+
+def test_true_labels_as_a_shard_score_one_and_corrupted_ones_match_a_reference(tmp_path: Path) -> None:
+    _, frames = _prepared(tmp_path)
+    store = read_frame_store(frames / "uav02.h5")
+    classes = [f"c{k}" for k in range(9)]
+    perfect = evaluate_shard(_shard(tmp_path / "X2_by_N1.h5", frames / "uav02.h5", store.labels, 2.0), classes)
+    assert perfect["miou"] == pytest.approx(1.0) and perfect["pixel_accuracy"] == pytest.approx(1.0)
+    assert perfect["coverage"] == pytest.approx(1.0) and perfect["frames"] == 4 and perfect["height"] == 2.0
+
+    rng = np.random.default_rng(1)
+    noisy = store.labels.copy()
+    flip = rng.random(noisy.shape) < 0.3
+    noisy[flip] = rng.integers(0, 9, size=int(flip.sum()))
+    noisy[0, :4] = 9  # unlabelled pixels (a confidence threshold): not counted, and less coverage
+    row = evaluate_shard(_shard(tmp_path / "X2_by_N2.h5", frames / "uav02.h5", noisy, 2.0), classes)
+    assert row["miou"] == pytest.approx(_confusion_miou(noisy, store.labels, 9, 9))
+    assert 0.3 < row["miou"] < 0.95
+    labelled = store.labels != 9
+    assert row["coverage"] == pytest.approx((labelled & (noisy != 9)).sum() / labelled.sum())
+    assert row["coverage"] < 1.0
+
+
+def test_the_cli_writes_rows_with_provenance_and_a_table_per_height(tmp_path: Path) -> None:
+    config, frames = _prepared(tmp_path)
+    truth2, truth3 = (read_frame_store(frames / f"uav0{h}.h5").labels for h in (2, 3))
+    wrong2 = (truth2 + 1) % 9  # N_1's labels of height 2: every pixel wrong
+    shards = [_shard(tmp_path / "X2_by_N1.h5", frames / "uav02.h5", wrong2, 2.0),
+              _shard(tmp_path / "X3_by_N2.h5", frames / "uav03.h5", truth3, 3.0),
+              _shard(tmp_path / "X2_by_N2.h5", frames / "uav02.h5", truth2, 2.0)]
+    out, markdown = tmp_path / "quality.csv", tmp_path / "quality.md"
+    args = ["eval-shards", "--config", str(config), "--dataset", "fixture", "--out", str(out),
+            "--markdown", str(markdown)]
+    assert main([*args, *[a for s in shards for a in ("--shard", str(s))]]) == 0
+    lines = out.read_text().splitlines()
+    assert lines[0].startswith("# g2a provenance:") and all(str(s) in lines[0] for s in shards)
+    rows = list(csv.DictReader(lines[1:]))
+    assert [r["shard"] for r in rows] == ["X2_by_N1", "X3_by_N2", "X2_by_N2"]
+    assert float(rows[0]["miou"]) == 0.0 and float(rows[1]["miou"]) == pytest.approx(1.0)
+    assert "iou_Plant" in rows[0]
+    text = markdown.read_text()
+    assert "| N2 | 2 m | 0.000 | 1.000 | 1.000 |" in text  # N_2 corrected its teacher's labels
+    assert "| N3 | 3 m | 1.000 | — | — |" in text  # the last height has no re-label
+
+
+def test_a_shard_of_another_store_or_of_unlabelled_frames_is_refused(tmp_path: Path) -> None:
+    _, frames = _prepared(tmp_path)
+    labels = read_frame_store(frames / "uav02.h5").labels
+    stale = write_label_shard(tmp_path / "X2_by_N1.h5", labels, {
+        "frame_store": str(frames / "uav02.h5"), "height": 2.0, "frame_store_sha256": "0" * 64})
+    with pytest.raises(StaleInputError, match="X2_by_N1.h5"):
+        evaluate_shard(stale, [f"c{k}" for k in range(9)])
+    missing = write_label_shard(tmp_path / "X3_by_N2.h5", labels, {
+        "frame_store": str(tmp_path / "gone.h5"), "height": 3.0, "frame_store_sha256": "0" * 64})
+    with pytest.raises(DataError, match="gone.h5"):
+        evaluate_shard(missing, [f"c{k}" for k in range(9)])
+
+    _, airs_frames = _prepared(tmp_path / "airs", layout="airs")
+    unlabelled = airs_frames / "uav02.h5"
+    shape = read_frame_store(unlabelled).images.shape[:3]
+    shard = _shard(tmp_path / "X2_by_N1_airs.h5", unlabelled, np.zeros(shape, np.uint8), 2.0)
+    with pytest.raises(DataError, match="no true labels"):
+        evaluate_shard(shard, [f"c{k}" for k in range(13)])
+
+
+def test_the_table_pairs_each_height_s_teacher_label_with_its_own_relabel() -> None:
+    rows = [{"shard": "X2_by_N1", "height": 2.0, "miou": 0.5}, {"shard": "X2_by_N2", "height": 2.0, "miou": 0.6},
+            {"shard": "X3_by_N2", "height": 3.0, "miou": 0.4}]
+    table = pseudolabel_quality_table(rows)
+    assert [r["stage"] for r in table] == ["N2", "N3"]
+    assert table[0]["change"] == pytest.approx(0.1) and table[1]["X_i by N_i"] == "—"
+    with pytest.raises(ValueError, match="not a chain's shard name"):
+        pseudolabel_quality_table([{"shard": "labels", "height": 2.0, "miou": 0.5}])
