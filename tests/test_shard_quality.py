@@ -115,3 +115,19 @@ def test_the_table_pairs_each_height_s_teacher_label_with_its_own_relabel() -> N
     assert table[0]["change"] == pytest.approx(0.1) and table[1]["X_i by N_i"] == "—"
     with pytest.raises(ValueError, match="not a chain's shard name"):
         pseudolabel_quality_table([{"shard": "labels", "height": 2.0, "miou": 0.5}])
+
+
+def test_a_shard_scores_what_its_producer_scores_on_the_same_frames(tmp_path: Path) -> None:
+    """Two code paths, one number: X_2 by N_1 against the truth is N_1's eval on the frames X_2 labels."""
+    config, frames = _prepared(tmp_path)
+    common = ["--config", str(config), "--threads", "1", "--no-progress"]
+    n1, shard, evaluated = tmp_path / "N1.pt", tmp_path / "X2_by_N1.h5", tmp_path / "eval_N1.csv"
+    assert main(["train", *common, "--stage", "N1", "--labelled", str(frames / "car00.h5"), "--settings",
+                 '{"unlabelled_loss": "none", "iterations": 3, "batch_labelled": 2}', "--out", str(n1)]) == 0
+    assert main(["pseudolabel", *common, "--checkpoint", str(n1), "--frames", str(frames / "uav02.h5"),
+                 "--height", "2", "--out", str(shard)]) == 0
+    assert main(["eval", *common, "--checkpoint", str(n1), "--target", f"uav02:2:{frames / 'uav02.h5'}",
+                 "--out", str(evaluated)]) == 0
+    row = next(csv.DictReader(evaluated.read_text().splitlines()[1:]))
+    classes = [f"c{k}" for k in range(9)]
+    assert evaluate_shard(shard, classes)["miou"] == pytest.approx(float(row["miou"]), abs=1e-6)

@@ -3,6 +3,9 @@
 # the whole paper target has been rerun at it. Run in the checkout that holds results/:
 #   bash docs/default_300/make_tables.sh             # every table below
 #   bash docs/default_300/make_tables.sh ablations   # only the ablation tables, plot, claims_seed0 and job times
+#   bash docs/default_300/make_tables.sh diagnosis [LONG]   # claim 2's cause: seed 0's chain and its pseudo-label
+#     quality; with LONG, the results/synth of a run with config/long_ground.yaml (another checkout), the same
+#     for the chain whose N_1 trained three times as long
 # It needs seed 0's one-seed main table (snakemake results/synth/paper/main_table.csv --configfile
 # config/one_seed.yaml) and the method's chain of seeds 1 and 2 (snakemake results/synth/seeds/{1,2}/eval_N10.csv);
 # ema_teacher's seeds 1 and 2 and the ablations (stages_600 of config/long_stages.yaml among them) join the
@@ -41,6 +44,29 @@ for name_csv in stages_600=eval_N10 interval_2=eval_N5 interval_3=eval_N4 no_mix
   esac
 done
 mkdir -p "$out"
+# Seed 0's Ground-only and Ours, their claims and the chain's pseudo-label quality, from the chain in $1.
+diagnose() {
+  local r=$1 name=$2 shards=() i
+  for i in $(seq 2 10); do
+    shards+=(--shard "$r/ours/shards/X${i}_by_N$((i - 1)).h5")
+    if (( i < 10 )); then shards+=(--shard "$r/ours/shards/X${i}_by_N${i}.h5"); fi
+  done
+  local runs=(--run "Ground-only=$r/eval_N1.csv" --run "Ours=$r/eval_N10.csv")
+  g2a paper main "${runs[@]}" --markdown "$out/${name}_seed0.md" > /dev/null
+  g2a paper claims "${runs[@]}" --markdown "$out/${name}_claims_seed0.md" > /dev/null
+  g2a eval-shards --dataset synth "${shards[@]}" --out "$r/pseudolabel_quality.csv" \
+    --markdown "$out/${name}_pseudolabel_quality_seed0.md" > /dev/null
+}
+if [[ ${1:-} == diagnosis ]]; then
+  diagnose "$R" chain
+  written="chain_seed0, chain_claims_seed0, chain_pseudolabel_quality_seed0"
+  if [[ -n ${2:-} ]]; then
+    diagnose "${2%/}" long_ground
+    written+=", long_ground_seed0, long_ground_claims_seed0, long_ground_pseudolabel_quality_seed0"
+  fi
+  echo "wrote $out: $written"
+  exit 0
+fi
 # Claim 4 compares each ablation with the same seed's Ours: seed 0's claims, beside the ablation table.
 g2a paper ablations "${ablations[@]}" --markdown "$out/ablations_seed0.md" --plot "$out/ablations_seed0.png" > /dev/null
 g2a paper main "${ablations[@]}" --markdown "$out/ablations_per_height_seed0.md" > /dev/null
