@@ -129,27 +129,24 @@ def evaluate_shard(path: Path, classes: Sequence[str]) -> dict[str, Any]:
 
 
 def pseudolabel_quality_table(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """A row per height of a chain: mIoU of X_i by N_{i-1} (the nearest-neighbour label N_i trains on),
-    of X_i by N_i (N_i's re-label, which later stages train on) and the change between them."""
-    by_height: dict[int, dict[str, Any]] = {}
+    """A row per stage N_i of a chain, the walk of its labels' mIoU: X_i by N_{i-1} (the nearest-neighbour label
+    N_i trains on), X_i by N_i (N_i's re-label), the change training made, X_{i+1} by N_i (N_i's label one height
+    up, what N_{i+1} trains on) and the step, what that height costs N_i."""
+    miou: dict[tuple[int, int], float] = {}
+    heights: dict[int, float] = {}
     for row in rows:
         name = SHARD_NAME.fullmatch(str(row["shard"]))
         if name is None:
             raise ValueError(f"{row['shard']!r} is not a chain's shard name X<i>_by_N<j>")
         i, j = int(name["height_index"]), int(name["producer"])
-        entry = by_height.setdefault(i, {"i": i, "height": row["height"], "by_previous": float("nan"),
-                                         "by_own": float("nan")})
-        if j == i - 1:
-            entry["by_previous"] = float(row["miou"])
-        elif j == i:
-            entry["by_own"] = float(row["miou"])
+        miou[i, j], heights[i] = float(row["miou"]), float(row["height"])
+    nan = float("nan")
     table = []
-    for i in sorted(by_height):
-        entry = by_height[i]
-        before, after = entry["by_previous"], entry["by_own"]
-        table.append({"stage": f"N{i}", "height": f"{entry['height']:g} m",
-                      "X_i by N_(i-1)": _or_dash(before), "X_i by N_i": _or_dash(after),
-                      "change": _or_dash(after - before)})
+    for i in sorted(heights):
+        before, after, up = miou.get((i, i - 1), nan), miou.get((i, i), nan), miou.get((i + 1, i), nan)
+        table.append({"stage": f"N{i}", "height": f"{heights[i]:g} m", "X_i by N_(i-1)": _or_dash(before),
+                      "X_i by N_i": _or_dash(after), "change": _or_dash(after - before),
+                      "X_(i+1) by N_i": _or_dash(up), "step": _or_dash(up - after)})
     return table
 
 

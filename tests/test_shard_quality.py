@@ -83,8 +83,8 @@ def test_the_cli_writes_rows_with_provenance_and_a_table_per_height(tmp_path: Pa
     assert float(rows[0]["miou"]) == 0.0 and float(rows[1]["miou"]) == pytest.approx(1.0)
     assert "iou_Plant" in rows[0]
     text = markdown.read_text()
-    assert "| N2 | 2 m | 0.000 | 1.000 | 1.000 |" in text  # N_2 corrected its teacher's labels
-    assert "| N3 | 3 m | 1.000 | — | — |" in text  # the last height has no re-label
+    assert "| N2 | 2 m | 0.000 | 1.000 | 1.000 | 1.000 | 0.000 |" in text  # N_2 corrected its teacher's labels
+    assert "| N3 | 3 m | 1.000 | — | — | — | — |" in text  # the last height has no re-label
 
 
 def test_a_shard_of_another_store_or_of_unlabelled_frames_is_refused(tmp_path: Path) -> None:
@@ -107,12 +107,14 @@ def test_a_shard_of_another_store_or_of_unlabelled_frames_is_refused(tmp_path: P
         evaluate_shard(shard, [f"c{k}" for k in range(13)])
 
 
-def test_the_table_pairs_each_height_s_teacher_label_with_its_own_relabel() -> None:
+def test_the_table_walks_each_stage_s_labels_through_training_and_one_height_up() -> None:
     rows = [{"shard": "X2_by_N1", "height": 2.0, "miou": 0.5}, {"shard": "X2_by_N2", "height": 2.0, "miou": 0.6},
-            {"shard": "X3_by_N2", "height": 3.0, "miou": 0.4}]
+            {"shard": "X3_by_N2", "height": 3.0, "miou": 0.45}]
     table = pseudolabel_quality_table(rows)
     assert [r["stage"] for r in table] == ["N2", "N3"]
-    assert table[0]["change"] == pytest.approx(0.1) and table[1]["X_i by N_i"] == "—"
+    assert table[0]["change"] == pytest.approx(0.1) and table[0]["X_(i+1) by N_i"] == 0.45
+    assert table[0]["step"] == pytest.approx(-0.15)
+    assert table[1]["X_i by N_(i-1)"] == 0.45 and table[1]["X_i by N_i"] == "—" and table[1]["step"] == "—"
     with pytest.raises(ValueError, match="not a chain's shard name"):
         pseudolabel_quality_table([{"shard": "labels", "height": 2.0, "miou": 0.5}])
 

@@ -3,9 +3,9 @@
 # the whole paper target has been rerun at it. Run in the checkout that holds results/:
 #   bash docs/default_300/make_tables.sh             # every table below
 #   bash docs/default_300/make_tables.sh ablations   # only the ablation tables, plot, claims_seed0 and job times
-#   bash docs/default_300/make_tables.sh diagnosis [LONG]   # claim 2's cause: seed 0's chain and its pseudo-label
-#     quality; with LONG, the results/synth of a run with config/long_ground.yaml (another checkout), the same
-#     for the chain whose N_1 trained three times as long
+#   bash docs/default_300/make_tables.sh diagnosis [LONG]   # claim 2's cause: seed 0's chain, its claims, its
+#     pseudo-label quality and job times; with LONG, another checkout where `snakemake results/synth/eval_N1.csv
+#     results/synth/eval_N10.csv --configfile config/long_ground.yaml` ran, the same for that chain (N_1 3x as long)
 # It needs seed 0's one-seed main table (snakemake results/synth/paper/main_table.csv --configfile
 # config/one_seed.yaml) and the method's chain of seeds 1 and 2 (snakemake results/synth/seeds/{1,2}/eval_N10.csv);
 # ema_teacher's seeds 1 and 2 and the ablations (stages_600 of config/long_stages.yaml among them) join the
@@ -44,9 +44,10 @@ for name_csv in stages_600=eval_N10 interval_2=eval_N5 interval_3=eval_N4 no_mix
   esac
 done
 mkdir -p "$out"
-# Seed 0's Ground-only and Ours, their claims and the chain's pseudo-label quality, from the chain in $1.
+# Seed 0's Ground-only and Ours, their claims, the chain's pseudo-label quality and job times, from the
+# checkout $1 (run with the config overlay $3, if any).
 diagnose() {
-  local r=$1 name=$2 shards=() i
+  local r=$1/results/synth name=$2 shards=() i
   for i in $(seq 2 10); do
     shards+=(--shard "$r/ours/shards/X${i}_by_N$((i - 1)).h5")
     if (( i < 10 )); then shards+=(--shard "$r/ours/shards/X${i}_by_N${i}.h5"); fi
@@ -56,13 +57,19 @@ diagnose() {
   g2a paper claims "${runs[@]}" --markdown "$out/${name}_claims_seed0.md" > /dev/null
   g2a eval-shards --dataset synth "${shards[@]}" --out "$r/pseudolabel_quality.csv" \
     --markdown "$out/${name}_pseudolabel_quality_seed0.md" > /dev/null
+  local overlay=() table
+  if [[ -n ${3:-} ]]; then overlay=(-- --configfile "$3"); fi
+  table=$(realpath "$out")/${name}_job_times.md
+  (cd "$1" && python benchmarks/job_times.py results/synth/eval_N1.csv results/synth/eval_N10.csv \
+     --markdown "$table" "${overlay[@]}" > /dev/null)
 }
 if [[ ${1:-} == diagnosis ]]; then
-  diagnose "$R" chain
-  written="chain_seed0, chain_claims_seed0, chain_pseudolabel_quality_seed0"
+  diagnose . chain
+  written="chain_seed0, chain_claims_seed0, chain_pseudolabel_quality_seed0, chain_job_times"
   if [[ -n ${2:-} ]]; then
-    diagnose "${2%/}" long_ground
-    written+=", long_ground_seed0, long_ground_claims_seed0, long_ground_pseudolabel_quality_seed0"
+    diagnose "${2%/}" long_ground config/long_ground.yaml
+    written+=", long_ground_seed0, long_ground_claims_seed0, long_ground_pseudolabel_quality_seed0,"
+    written+=" long_ground_job_times"
   fi
   echo "wrote $out: $written"
   exit 0
