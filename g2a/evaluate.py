@@ -131,7 +131,8 @@ def evaluate_shard(path: Path, classes: Sequence[str]) -> dict[str, Any]:
 def pseudolabel_quality_table(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     """A row per stage N_i of a chain, the walk of its labels' mIoU: X_i by N_{i-1} (the nearest-neighbour label
     N_i trains on), X_i by N_i (N_i's re-label), the change training made, X_{i+1} by N_i (N_i's label one height
-    up, what N_{i+1} trains on) and the step, what that height costs N_i."""
+    up, what N_{i+1} trains on) and the step, what that height costs N_i; a last row adds up the changes and
+    the steps."""
     miou: dict[tuple[int, int], float] = {}
     heights: dict[int, float] = {}
     for row in rows:
@@ -147,6 +148,10 @@ def pseudolabel_quality_table(rows: list[dict[str, Any]]) -> list[dict[str, Any]
         table.append({"stage": f"N{i}", "height": f"{heights[i]:g} m", "X_i by N_(i-1)": _or_dash(before),
                       "X_i by N_i": _or_dash(after), "change": _or_dash(after - before),
                       "X_(i+1) by N_i": _or_dash(up), "step": _or_dash(up - after)})
+    changes, steps = ([r[k] for r in table if r[k] != "—"] for k in ("change", "step"))
+    if changes or steps:
+        table.append({"stage": "all", "height": "", "X_i by N_(i-1)": "", "X_i by N_i": "",
+                      "change": float(sum(changes)), "X_(i+1) by N_i": "", "step": float(sum(steps))})
     return table
 
 

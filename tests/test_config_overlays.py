@@ -22,7 +22,8 @@ def merged(overlay: str) -> dict:
 
 
 @pytest.mark.parametrize("overlay", ["paper.yaml", "one_seed.yaml", "variant_confident.yaml", "long_stages.yaml",
-                                     "short_stages.yaml", "long_ground.yaml"])
+                                     "short_stages.yaml", "long_ground.yaml",
+                                     "encoder_mobilenet_v2.yaml"])
 def test_overlay_validates(overlay: str) -> None:
     assert merged(overlay)["datasets"]["synth"]["heights"]
 

@@ -87,7 +87,7 @@ def test_pseudolabel_quality_has_a_row_per_shard_of_the_chain(paper: Path) -> No
     assert [r["shard"] for r in rows] == ["X2_by_N1", "X3_by_N2", "X2_by_N2", "X4_by_N3", "X3_by_N3"]
     assert all(0.0 <= float(r["miou"]) <= 1.0 and float(r["coverage"]) == 1.0 for r in rows)
     table = (paper / PAPER / "pseudolabel_quality.md").read_text().splitlines()
-    assert [line.split(" | ")[0] for line in table[2:]] == ["| N2", "| N3", "| N4"]
+    assert [line.split(" | ")[0] for line in table[2:]] == ["| N2", "| N3", "| N4", "| all"]
 
 
 def test_claims_have_a_row_per_claim_with_its_verdict(paper: Path) -> None:

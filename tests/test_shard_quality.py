@@ -85,6 +85,7 @@ def test_the_cli_writes_rows_with_provenance_and_a_table_per_height(tmp_path: Pa
     text = markdown.read_text()
     assert "| N2 | 2 m | 0.000 | 1.000 | 1.000 | 1.000 | 0.000 |" in text  # N_2 corrected its teacher's labels
     assert "| N3 | 3 m | 1.000 | — | — | — | — |" in text  # the last height has no re-label
+    assert text.splitlines()[-1] == "| all |  |  |  | 1.000 |  | 0.000 |"
 
 
 def test_a_shard_of_another_store_or_of_unlabelled_frames_is_refused(tmp_path: Path) -> None:
@@ -111,7 +112,8 @@ def test_the_table_walks_each_stage_s_labels_through_training_and_one_height_up(
     rows = [{"shard": "X2_by_N1", "height": 2.0, "miou": 0.5}, {"shard": "X2_by_N2", "height": 2.0, "miou": 0.6},
             {"shard": "X3_by_N2", "height": 3.0, "miou": 0.45}]
     table = pseudolabel_quality_table(rows)
-    assert [r["stage"] for r in table] == ["N2", "N3"]
+    assert [r["stage"] for r in table] == ["N2", "N3", "all"]
+    assert table[2]["change"] == pytest.approx(0.1) and table[2]["step"] == pytest.approx(-0.15)
     assert table[0]["change"] == pytest.approx(0.1) and table[0]["X_(i+1) by N_i"] == 0.45
     assert table[0]["step"] == pytest.approx(-0.15)
     assert table[1]["X_i by N_(i-1)"] == 0.45 and table[1]["X_i by N_i"] == "—" and table[1]["step"] == "—"

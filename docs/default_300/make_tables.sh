@@ -3,14 +3,10 @@
 # the whole paper target has been rerun at it. Run in the checkout that holds results/:
 #   bash docs/default_300/make_tables.sh             # every table below
 #   bash docs/default_300/make_tables.sh ablations   # only the ablation tables, plot, claims_seed0 and job times
-#   bash docs/default_300/make_tables.sh diagnosis [LONG]   # claim 2's cause: seed 0's chain, its claims, its
-#     pseudo-label quality and job times; with LONG, another checkout where `snakemake results/synth/eval_N1.csv
-#     results/synth/eval_N10.csv --configfile config/long_ground.yaml` ran, the same for that chain (N_1 3x as long)
-# It needs seed 0's one-seed main table (snakemake results/synth/paper/main_table.csv --configfile
-# config/one_seed.yaml) and the method's chain of seeds 1 and 2 (snakemake results/synth/seeds/{1,2}/eval_N10.csv);
-# ema_teacher's seeds 1 and 2 and the ablations (stages_600 of config/long_stages.yaml among them) join the
-# tables once their eval CSVs exist. `ablations` needs only seed 0's chain (results/synth/eval_N{1,10}.csv)
-# and the ablations' chains (snakemake results/synth/ablations/<name>/eval_N<i>.csv).
+#   bash docs/default_300/make_tables.sh diagnosis [OVERLAY=CHECKOUT …]   # claim 2's cause: seed 0's chain, its
+#     claims, pseudo-label quality and job times; each OVERLAY=CHECKOUT (e.g. long_ground=../run3) adds the same
+#     for another checkout where `snakemake results/synth/eval_N1.csv results/synth/eval_N10.csv --configfile
+#     config/OVERLAY.yaml` ran (N_1, the chain and the data there are that overlay's)
 set -euo pipefail
 out=docs/default_300
 R=results/synth
@@ -66,11 +62,11 @@ diagnose() {
 if [[ ${1:-} == diagnosis ]]; then
   diagnose . chain
   written="chain_seed0, chain_claims_seed0, chain_pseudolabel_quality_seed0, chain_job_times"
-  if [[ -n ${2:-} ]]; then
-    diagnose "${2%/}" long_ground config/long_ground.yaml
-    written+=", long_ground_seed0, long_ground_claims_seed0, long_ground_pseudolabel_quality_seed0,"
-    written+=" long_ground_job_times"
-  fi
+  for run in "${@:2}"; do
+    name=${run%%=*}
+    diagnose "${run#*=}" "$name" "config/$name.yaml"
+    written+=", ${name}_seed0, ${name}_claims_seed0, ${name}_pseudolabel_quality_seed0, ${name}_job_times"
+  done
   echo "wrote $out: $written"
   exit 0
 fi
