@@ -6,7 +6,8 @@
 #   bash docs/default_300/make_tables.sh diagnosis [OVERLAY=CHECKOUT …]   # claim 2's cause: seed 0's chain, its
 #     claims, pseudo-label quality and job times; each OVERLAY=CHECKOUT (e.g. long_ground=../run3) adds the same
 #     for another checkout where `snakemake results/synth/eval_N1.csv results/synth/eval_N10.csv --configfile
-#     config/OVERLAY.yaml` ran (N_1, the chain and the data there are that overlay's)
+#     config/OVERLAY.yaml` ran (N_1, the chain and the data there are that overlay's); where that run stopped
+#     before its chain finished, only N_1's table (OVERLAY_seed0.md)
 set -euo pipefail
 out=docs/default_300
 R=results/synth
@@ -44,6 +45,10 @@ mkdir -p "$out"
 # checkout $1 (run with the config overlay $3, if any).
 diagnose() {
   local r=$1/results/synth name=$2 shards=() i
+  if [[ ! -f $r/eval_N10.csv ]]; then   # a run stopped before its chain finished: N_1 alone
+    g2a paper main --run "Ground-only=$r/eval_N1.csv" --markdown "$out/${name}_seed0.md" > /dev/null
+    return
+  fi
   for i in $(seq 2 10); do
     shards+=(--shard "$r/ours/shards/X${i}_by_N$((i - 1)).h5")
     if (( i < 10 )); then shards+=(--shard "$r/ours/shards/X${i}_by_N${i}.h5"); fi
@@ -65,7 +70,10 @@ if [[ ${1:-} == diagnosis ]]; then
   for run in "${@:2}"; do
     name=${run%%=*}
     diagnose "${run#*=}" "$name" "config/$name.yaml"
-    written+=", ${name}_seed0, ${name}_claims_seed0, ${name}_pseudolabel_quality_seed0, ${name}_job_times"
+    written+=", ${name}_seed0"
+    if [[ -f ${run#*=}/results/synth/eval_N10.csv ]]; then
+      written+=", ${name}_claims_seed0, ${name}_pseudolabel_quality_seed0, ${name}_job_times"
+    fi
   done
   echo "wrote $out: $written"
   exit 0
