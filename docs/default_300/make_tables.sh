@@ -3,11 +3,11 @@
 # the whole paper target has been rerun at it. Run in the checkout that holds results/:
 #   bash docs/default_300/make_tables.sh             # every table below
 #   bash docs/default_300/make_tables.sh ablations   # only the ablation tables, plot, claims_seed0 and job times
-#   bash docs/default_300/make_tables.sh diagnosis [OVERLAY=CHECKOUT …]   # claim 2's cause: seed 0's chain, its
-#     claims, pseudo-label quality and job times; each OVERLAY=CHECKOUT (e.g. long_ground=../run3) adds the same
-#     for another checkout where `snakemake results/synth/eval_N1.csv results/synth/eval_N10.csv --configfile
-#     config/OVERLAY.yaml` ran (N_1, the chain and the data there are that overlay's); where that run stopped
-#     before its chain finished, only N_1's table (OVERLAY_seed0.md)
+#   bash docs/default_300/make_tables.sh diagnosis [OVERLAY=CHECKOUT[:SEED] …]   # claim 2's cause: seed 0's
+#     chain, its claims, pseudo-label quality and job times; each OVERLAY=CHECKOUT (e.g. long_ground=../run3)
+#     adds the same for another checkout where `snakemake results/synth/eval_N1.csv results/synth/eval_N10.csv
+#     --configfile config/OVERLAY.yaml` ran (with :SEED, results/synth/seeds/SEED/eval_N{1,10}.csv); N_1,
+#     the chain and the data there are that overlay's. A run stopped before its chain finished: N_1's table.
 set -euo pipefail
 out=docs/default_300
 R=results/synth
@@ -41,41 +41,43 @@ for name_csv in stages_600=eval_N10 interval_2=eval_N5 interval_3=eval_N4 no_mix
   esac
 done
 mkdir -p "$out"
-# Seed 0's Ground-only and Ours, their claims, the chain's pseudo-label quality and job times, from the
-# checkout $1 (run with the config overlay $3, if any).
+# A seed's Ground-only and Ours, their claims, the chain's pseudo-label quality and job times, from the
+# checkout $1 (run with the config overlay $3, if any; train seed $4, default 0): $out/<name>_seed<s>.md,
+# <name>_claims_seed<s>.md, <name>_pseudolabel_quality_seed<s>.md and <name>_job_times[_seed<s>].md.
 diagnose() {
-  local r=$1/results/synth name=$2 shards=() i
-  if [[ ! -f $r/eval_N10.csv ]]; then   # a run stopped before its chain finished: N_1 alone
-    g2a paper main --run "Ground-only=$r/eval_N1.csv" --markdown "$out/${name}_seed0.md" > /dev/null
+  local name=$2 seed=${4:-0} replica="" shards=() i
+  if (( seed != 0 )); then replica="seeds/$seed/"; fi
+  local r=$1/results/synth/$replica chain=$1/results/synth/${replica:-ours/}
+  if [[ ! -f ${r}eval_N10.csv ]]; then   # a run stopped before its chain finished: N_1 alone
+    g2a paper main --run "Ground-only=${r}eval_N1.csv" --markdown "$out/${name}_seed$seed.md" > /dev/null
+    written+=", ${name}_seed$seed"
     return
   fi
   for i in $(seq 2 10); do
-    shards+=(--shard "$r/ours/shards/X${i}_by_N$((i - 1)).h5")
-    if (( i < 10 )); then shards+=(--shard "$r/ours/shards/X${i}_by_N${i}.h5"); fi
+    shards+=(--shard "${chain}shards/X${i}_by_N$((i - 1)).h5")
+    if (( i < 10 )); then shards+=(--shard "${chain}shards/X${i}_by_N${i}.h5"); fi
   done
-  local runs=(--run "Ground-only=$r/eval_N1.csv" --run "Ours=$r/eval_N10.csv")
-  g2a paper main "${runs[@]}" --markdown "$out/${name}_seed0.md" > /dev/null
-  g2a paper claims "${runs[@]}" --markdown "$out/${name}_claims_seed0.md" > /dev/null
-  g2a eval-shards --dataset synth "${shards[@]}" --out "$r/pseudolabel_quality.csv" \
-    --markdown "$out/${name}_pseudolabel_quality_seed0.md" > /dev/null
-  local overlay=() table
+  local runs=(--run "Ground-only=${r}eval_N1.csv" --run "Ours=${r}eval_N10.csv")
+  g2a paper main "${runs[@]}" --markdown "$out/${name}_seed$seed.md" > /dev/null
+  g2a paper claims "${runs[@]}" --markdown "$out/${name}_claims_seed$seed.md" > /dev/null
+  g2a eval-shards --dataset synth "${shards[@]}" --out "${chain}pseudolabel_quality.csv" \
+    --markdown "$out/${name}_pseudolabel_quality_seed$seed.md" > /dev/null
+  local overlay=() times=${name}_job_times dest
   if [[ -n ${3:-} ]]; then overlay=(-- --configfile "$3"); fi
-  table=$(realpath "$out")/${name}_job_times.md
-  (cd "$1" && python benchmarks/job_times.py results/synth/eval_N1.csv results/synth/eval_N10.csv \
-     --markdown "$table" "${overlay[@]}" > /dev/null)
+  if (( seed != 0 )); then times+=_seed$seed; fi
+  dest=$(realpath "$out")/$times.md
+  (cd "$1" && python benchmarks/job_times.py "results/synth/${replica}eval_N1.csv" \
+     "results/synth/${replica}eval_N10.csv" --markdown "$dest" "${overlay[@]}" > /dev/null)
+  written+=", ${name}_seed$seed, ${name}_claims_seed$seed, ${name}_pseudolabel_quality_seed$seed, $times"
 }
 if [[ ${1:-} == diagnosis ]]; then
+  written=""
   diagnose . chain
-  written="chain_seed0, chain_claims_seed0, chain_pseudolabel_quality_seed0, chain_job_times"
-  for run in "${@:2}"; do
-    name=${run%%=*}
-    diagnose "${run#*=}" "$name" "config/$name.yaml"
-    written+=", ${name}_seed0"
-    if [[ -f ${run#*=}/results/synth/eval_N10.csv ]]; then
-      written+=", ${name}_claims_seed0, ${name}_pseudolabel_quality_seed0, ${name}_job_times"
-    fi
+  for run in "${@:2}"; do   # OVERLAY=CHECKOUT[:SEED]
+    name=${run%%=*} where=${run#*=}
+    diagnose "${where%%:*}" "$name" "config/$name.yaml" "$([[ $where == *:* ]] && echo "${where##*:}" || echo 0)"
   done
-  echo "wrote $out: $written"
+  echo "wrote $out: ${written#, }"
   exit 0
 fi
 # Claim 4 compares each ablation with the same seed's Ours: seed 0's claims, beside the ablation table.
