@@ -2,6 +2,7 @@
 # 2,400 iterations instead of 800; every later stage and the baselines as in config.yaml. N_1 is shared by every
 # chain and baseline of a seed, so run it in a checkout (or --directory) of its own:
 #   snakemake --profile profiles/default results/synth/eval_N1.csv results/synth/eval_N10.csv --configfile config/long_ground.yaml
-# About 9 min for N_1 on 2 cores (800 iterations: about 3 min), then the chain as usual.
+# N_1 took 650 s on 2 cores against 192 s at 800 iterations (README, "Claim 2's cause"), then the chain as
+# usual.
 stages:
   "1": {iterations: 2400}

@@ -50,9 +50,8 @@ def hardware(device: torch.device) -> dict[str, str | int]:
     """What a model was computed on: device, CPU model, torch build and threads. Float results differ in their
     last bits between CPUs (and GPUs), and training lets those bits grow: the same seed on another machine is
     another run."""
-    name = torch.cuda.get_device_name(device) if device.type == "cuda" else "cpu"
-    return {"device": f"{device.type}: {name}" if device.type == "cuda" else "cpu", "cpu": cpu_model(),
-            "torch": torch.__version__, "threads": torch.get_num_threads()}
+    name = f"cuda: {torch.cuda.get_device_name(device)}" if device.type == "cuda" else device.type
+    return {"device": name, "cpu": cpu_model(), "torch": torch.__version__, "threads": torch.get_num_threads()}
 
 
 def cpu_model() -> str:

@@ -57,11 +57,15 @@ def evaluate(checkpoint: Path, targets: list[EvalTarget], *, device: torch.devic
     return rows
 
 
-def _row(target: EvalTarget, frames: int, matrix: np.ndarray, classes: list[str]) -> dict[str, Any]:
-    row: dict[str, Any] = {"sequence": target.sequence, "height": target.height, "frames": frames,
-                           "miou": mean_iou(matrix), "pixel_accuracy": pixel_accuracy(matrix)}
-    row.update({f"iou_{name}": value for name, value in zip(classes, iou_per_class(matrix), strict=True)})
-    return row
+def _row(target: EvalTarget, frames: int, matrix: np.ndarray, classes: Sequence[str]) -> dict[str, Any]:
+    return {"sequence": target.sequence, "height": target.height, "frames": frames, **_scores(matrix, classes)}
+
+
+def _scores(matrix: np.ndarray, classes: Sequence[str]) -> dict[str, float]:
+    """mIoU, pixel accuracy and IoU per class (columns iou_<class>) of one confusion matrix."""
+    scores = {"miou": mean_iou(matrix), "pixel_accuracy": pixel_accuracy(matrix)}
+    scores.update({f"iou_{name}": value for name, value in zip(classes, iou_per_class(matrix), strict=True)})
+    return scores
 
 
 def write_eval_csv(path: Path, rows: list[dict[str, Any]], checkpoint: Path, model_name: str) -> Path:
@@ -118,14 +122,12 @@ def evaluate_shard(path: Path, classes: Sequence[str]) -> dict[str, Any]:
     predicted, truth = shard.labels.copy(), frames.labels.copy()
     unlabelled = predicted == ignore_index
     predicted[unlabelled], truth[unlabelled] = 0, ignore_index  # not counted: the shard gives no label there
-    matrix = ConfusionMatrix(len(classes), ignore_index)
-    matrix.update(predicted, truth)
-    counted = int(np.count_nonzero(frames.labels != ignore_index))
-    row: dict[str, Any] = {"shard": path.stem, "height": float(shard.attrs["height"]), "frames": len(frames),
-                           "coverage": float(matrix.matrix.sum() / counted) if counted else float("nan"),
-                           "miou": mean_iou(matrix.matrix), "pixel_accuracy": pixel_accuracy(matrix.matrix)}
-    row.update({f"iou_{name}": value for name, value in zip(classes, iou_per_class(matrix.matrix), strict=True)})
-    return row
+    counter = ConfusionMatrix(len(classes), ignore_index)
+    counter.update(predicted, truth)
+    matrix = counter.matrix
+    labelled = int(np.count_nonzero(frames.labels != ignore_index))
+    return {"shard": path.stem, "height": float(shard.attrs["height"]), "frames": len(frames),
+            "coverage": float(matrix.sum() / labelled) if labelled else float("nan"), **_scores(matrix, classes)}
 
 
 def pseudolabel_quality_table(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:

@@ -68,7 +68,7 @@ def test_stage_chain_through_the_cli(tmp_path: Path, layout: str, capsys: pytest
     assert provenance["stage"] == "N2" and provenance["dataset"] == "fixture"
     trained_on = provenance["trained_on"]  # the same seed on another CPU is another run: say which one
     assert trained_on["device"] == "cpu" and trained_on["torch"] == torch.__version__ and trained_on["threads"] == 1
-    assert trained_on["cpu"] and trained_on["cpu"] != "unknown"
+    assert isinstance(trained_on["cpu"], str) and trained_on["cpu"]  # "unknown" where the OS does not say
 
     eval_store = frames / ("uav02.h5" if layout == "airsim" else "uav02_test_gt.h5")
     out = tmp_path / "eval_N2.csv"

@@ -45,7 +45,7 @@ mkdir -p "$out"
 # checkout $1 (run with the config overlay $3, if any; train seed $4, default 0): $out/<name>_seed<s>.md,
 # <name>_claims_seed<s>.md, <name>_pseudolabel_quality_seed<s>.md and <name>_job_times[_seed<s>].md.
 diagnose() {
-  local name=$2 seed=${4:-0} replica="" shards=() i
+  local name=$2 seed=${4:-0} replica="" shards=() shard
   if (( seed != 0 )); then replica="seeds/$seed/"; fi
   local r=$1/results/synth/$replica chain=$1/results/synth/${replica:-ours/}
   if [[ ! -f ${r}eval_N10.csv ]]; then   # a run stopped before its chain finished: N_1 alone
@@ -53,10 +53,7 @@ diagnose() {
     written+=", ${name}_seed$seed"
     return
   fi
-  for i in $(seq 2 10); do
-    shards+=(--shard "${chain}shards/X${i}_by_N$((i - 1)).h5")
-    if (( i < 10 )); then shards+=(--shard "${chain}shards/X${i}_by_N${i}.h5"); fi
-  done
+  for shard in "${chain}"shards/X*_by_N*.h5; do shards+=(--shard "$shard"); done   # every shard of the chain
   local runs=(--run "Ground-only=${r}eval_N1.csv" --run "Ours=${r}eval_N10.csv")
   g2a paper main "${runs[@]}" --markdown "$out/${name}_seed$seed.md" > /dev/null
   g2a paper claims "${runs[@]}" --markdown "$out/${name}_claims_seed$seed.md" > /dev/null
