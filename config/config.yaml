@@ -109,8 +109,9 @@ train:                    # every stage N_i (Algorithm 1); override one stage un
   processes: 1            # >1: the stage runs under torchrun with DDP, one GPU each (README, "Cluster and GPU")
 
 stages:                   # per-stage overrides of `train`, keyed by i
-  "1": {iterations: 800}  # N_1 (Ground-only) trains from scratch on the labelled ground frames; 2,400
-                          # (config/long_ground.yaml) made seed 0's chain gain more (README, "Claim 2's cause")
+  "1": {iterations: 2400} # N_1 (Ground-only) trains from scratch on the labelled ground frames. 800 (the default
+                          # before; config/short_ground.yaml) made a weaker first teacher: the chain gained less
+                          # (README, "Claim 2's cause"); 2,400 cost 650 s on 2 cores against 192 s
 
 pseudolabel:
   batch_size: 32

@@ -29,7 +29,7 @@ train:
   batch_unlabelled: 2
   checkpoint_every: 2
   seed: 0
-stages: {"1": {iterations: 4}}   # replaces config.yaml's 800-iteration N_1 (Snakemake merges the two files)
+stages: {"1": {iterations: 4}}   # replaces config.yaml's 2,400-iteration N_1 (Snakemake merges the two files)
 pseudolabel: {batch_size: 8, confidence: null}
 eval: {batch_size: 8}
 baselines:

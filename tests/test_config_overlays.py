@@ -22,7 +22,7 @@ def merged(overlay: str) -> dict:
 
 
 @pytest.mark.parametrize("overlay", ["paper.yaml", "one_seed.yaml", "variant_confident.yaml", "long_stages.yaml",
-                                     "short_stages.yaml", "long_ground.yaml",
+                                     "short_stages.yaml", "short_ground.yaml",
                                      "encoder_mobilenet_v2.yaml"])
 def test_overlay_validates(overlay: str) -> None:
     assert merged(overlay)["datasets"]["synth"]["heights"]
@@ -43,19 +43,20 @@ def test_variant_overlay_adds_a_row_beside_the_configured_variants() -> None:
 
 
 def test_stage_length_overlays_change_the_chains_stages_only() -> None:
-    """short_stages.yaml is the old default (150) of every stage N_2 …; N_1 and the baselines keep theirs."""
+    """short_stages.yaml is the old default (150) of every stage N_2 … with N_1 as then; the baselines keep theirs."""
     base = yaml.safe_load((CONFIG / "config.yaml").read_text())
     short = merged("short_stages.yaml")
     assert base["train"]["iterations"] == 300 and short["train"]["iterations"] == 150
-    assert short["stages"] == base["stages"] and short["baselines"] == base["baselines"]
+    assert short["stages"] == merged("short_ground.yaml")["stages"] and short["baselines"] == base["baselines"]
     assert merged("long_stages.yaml")["ablations"]["stages_600"] == {"train": {"iterations": 600}}
 
 
-def test_long_ground_overlay_changes_n1_only() -> None:
+def test_short_ground_overlay_changes_n1_only() -> None:
+    """short_ground.yaml is N_1 at the old default (800 iterations, now 2,400); nothing else changes."""
     base = yaml.safe_load((CONFIG / "config.yaml").read_text())
-    long_ground = merged("long_ground.yaml")
-    assert base["stages"]["1"]["iterations"] == 800 and long_ground["stages"] == {"1": {"iterations": 2400}}
-    assert {k: long_ground[k] for k in ("train", "baselines")} == {k: base[k] for k in ("train", "baselines")}
+    short_ground = merged("short_ground.yaml")
+    assert base["stages"]["1"]["iterations"] == 2400 and short_ground["stages"] == {"1": {"iterations": 800}}
+    assert {k: short_ground[k] for k in ("train", "baselines")} == {k: base[k] for k in ("train", "baselines")}
 
 
 # a config file, then on the same line (or, in wrapped Markdown prose, the next) a word that is not an option

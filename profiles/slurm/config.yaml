@@ -64,7 +64,7 @@ set-resources:
     # gpu_model: a100                # your GPU type, if the cluster has several
     # slurm_partition: gpu           # your GPU partition, if it is not the default one
     mem_mb: 16000
-    runtime: 120                     # minutes; the paper config's N_1 (800 iterations) is the longest
+    runtime: 120                     # minutes; N_1 trains longest (2,400 iterations on the default, 75,000 in config/paper.yaml)
   train_2: *gpu_job
   train_3: *gpu_job
   train_4: *gpu_job

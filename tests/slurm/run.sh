@@ -303,7 +303,7 @@ log "overrides on top of --profile profiles/slurm: no GPU, partition $PARTITION,
     "($(wc -w <"$TMP/overlay.txt") words; G2A_SLURM_KEEP=1 keeps them in $TMP/overlay.txt)"
 
 prepare_workdir() {  # config/test.yaml, with N_1's iterations set (config.yaml's stages."1" survives its
-    # `stages: {}`, as Snakemake merges config files, and would train N_1 800 iterations in each run)
+    # `stages: {}`, as Snakemake merges config files, and would train N_1 2,400 iterations in each run)
     mkdir -p "$1"
     python - "$CONFIG" "$1/test.yaml" "$N1_ITERATIONS" <<'PY'
 import sys
