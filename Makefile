@@ -31,11 +31,13 @@ test: env
 lint: env
 	$(BIN)/ruff check .
 
-# Refill the README's generated tables and figures: the current default's (docs/default_300/, written from
-# results/synth/ by its make_tables.sh) into their include blocks; docs/default_150/ is the earlier default's, kept.
+# Refill the README's generated tables and figures: the current default's (docs/default/, written from
+# results/synth/ by docs/make_tables.sh) into their include blocks; docs/default_300/ (N_1 at 800 iterations)
+# and docs/default_150/ are earlier defaults', kept.
 readme: env
-	PATH="$(CURDIR)/$(BIN):$$PATH" bash docs/default_300/make_tables.sh
+	PATH="$(CURDIR)/$(BIN):$$PATH" bash docs/make_tables.sh
 	$(BIN)/g2a readme README.md
+	$(BIN)/g2a readme docs/measurements.md
 
 # Regenerate environment.lock from pyproject.toml (every runtime and test dependency, pinned).
 lock:

@@ -6,7 +6,8 @@ Runs the CLI end to end in a work folder per world: `g2a synth` (into <work>/see
 (stores), `g2a train --stage N1` on car00 (no unlabelled loss), `g2a eval` on uav02..uav10.
 `--seeds 0 1 2` draws several worlds (synth.seed), so that one world's luck is not the measure: it prints
 each world's curve, then the curves side by side with their mean and the largest step of each.
-About 6 minutes per world on 2 idle cores at the defaults (200 frames per height, 96x160, 800 iterations).
+About 6 minutes per world on 2 idle cores with 200 frames per height, 96x160 and 800 iterations (`--iterations
+800`, N_1's default before 2,400; the default is the config's N_1, `stages."1".iterations`).
 
 Example: python benchmarks/ground_only_curve.py --work /tmp/gocurve --threads 2 --seeds 0 1 2
 """
@@ -24,6 +25,7 @@ import yaml
 from cli_runs import G2A, REPO, run
 
 from g2a.report import read_eval_csv
+from g2a.workflow import stage_settings_dict
 
 
 def parse_args() -> argparse.Namespace:
@@ -31,13 +33,17 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--config", type=Path, default=REPO / "config" / "config.yaml")
     parser.add_argument("--work", type=Path, default=Path("/tmp/gocurve"))
     parser.add_argument("--frames", type=int, default=200, help="frames per height (default: %(default)s)")
-    parser.add_argument("--iterations", type=int, default=800)
+    parser.add_argument("--iterations", type=int, default=None,
+                        help="N1's training iterations (default: the config's stages.\"1\".iterations)")
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--seeds", type=int, nargs="+", default=None,
                         help="synth.seed of each world to draw (default: the config's)")
     parser.add_argument("--keep-data", action="store_true", help="reuse a world's data and stores if present")
     parser.add_argument("--csv", type=Path, default=None, help="also write every world's eval rows here")
-    return parser.parse_args()
+    args = parser.parse_args()
+    if args.iterations is None:
+        args.iterations = stage_settings_dict(yaml.safe_load(args.config.read_text()), 1)["iterations"]
+    return args
 
 
 def world_config(args: argparse.Namespace, work: Path, seed: int) -> tuple[Path, dict]:
@@ -70,7 +76,7 @@ def ground_only_curve(args: argparse.Namespace, seed: int) -> list[dict[str, str
     checkpoint = work / "N1.pt"
     for stale in work.glob("N1.*"):
         stale.unlink()
-    settings = json.dumps({"unlabelled_loss": "none", "init": "scratch", "iterations": args.iterations})
+    settings = json.dumps({**stage_settings_dict({}, 1), "iterations": args.iterations})
     run(G2A + ["train", "--config", cfg, "--stage", "N1", "--labelled", stores / f"{ground}.h5", "--settings",
                settings, "--out", checkpoint, "--threads", args.threads, "--device", "cpu", "--no-progress"])
     targets: list[object] = []

@@ -50,6 +50,10 @@ def register_paper(sub: argparse._SubParsersAction, add_config: AddConfig) -> No
                    help="claims: the ablation run that samples every K-th height (1=Ours)")
     p.add_argument("--without", action="append", default=[], metavar="PART=NAME",
                    help="claims: the ablation run without this part of the method (e.g. MixView=no_mixview)")
+    p.add_argument("--parts-from-config", action="store_true",
+                   help="claims: each --ablation's part of claim 4 (its interval, or the part it drops) and the "
+                        "paper's numbers from the config's `ablations:` and `paper.claims:`, as the workflow's "
+                        "claims rule has them; --interval, --without and --paper given as well win")
     p.add_argument("--paper", action="append", default=[], metavar="KEY=VALUE",
                    help="claims: a number of the paper's to compare against (ground_only_drop, rai_mean, rai_top, "
                         "from_height; default: AirSim-Drone's)")
@@ -165,7 +169,7 @@ def _claims(args: argparse.Namespace):
     from g2a.claims import PaperNumbers, claims_table
 
     fields = {f.name for f in dataclasses.fields(PaperNumbers)}
-    numbers = {}
+    sampling, without, numbers = _config_parts(args) if args.parts_from_config else ({}, {}, {})
     for key, value in _pairs(args.paper, "--paper"):
         if key not in fields:
             raise G2AError(f"--paper {key}: not one of {', '.join(sorted(fields))}")
@@ -174,16 +178,31 @@ def _claims(args: argparse.Namespace):
         except ValueError:
             raise G2AError(f"--paper {key}={value}: not a number") from None
     try:
-        sampling = {int(k): name for k, name in _pairs(args.interval, "--interval")}
+        sampling |= {int(k): name for k, name in _pairs(args.interval, "--interval")}
     except ValueError:
         raise G2AError("--interval K=NAME needs a whole number K") from None
+    without |= dict(_pairs(args.without, "--without"))
     try:
-        table = claims_table(_runs(args.run), _runs(args.ablation), sampling, dict(_pairs(args.without, "--without")),
-                             PaperNumbers(**numbers))
+        table = claims_table(_runs(args.run), _runs(args.ablation), sampling, without, PaperNumbers(**numbers))
     except ValueError as error:
         raise G2AError(str(error), fix="name the runs with --run and --ablation as `g2a paper main` and "
                                        "`g2a paper ablations` do") from None
     return table, None
+
+
+def _config_parts(args: argparse.Namespace) -> tuple[dict[int, str], dict[str, str], dict[str, float]]:
+    """Claim 4's parts of the --ablation runs and the paper's numbers, from the config (PaperPlan)."""
+    from g2a.config import dataset_spec, load_config
+    from g2a.workflow import PaperPlan
+
+    config = load_config(args.config)
+    name = (config.get("default_datasets") or list(config["datasets"]))[0]  # the parts are the same for every one
+    plan = PaperPlan(dataset_spec(config, name), Path("results"), config)
+    given = {run.name for run in _runs(args.ablation)}
+    sampling, without = plan.claim_ablations()
+    sampling = {k: run for k, run in sampling.items() if run in given}
+    return ((sampling if len(sampling) > 1 else {}), {part: run for part, run in without.items() if run in given},
+            plan.claim_numbers())
 
 
 def _qualitative(args: argparse.Namespace) -> int:

@@ -94,6 +94,36 @@ def test_cli_reads_the_papers_numbers_and_refuses_unknown_ones(tmp_path: Path,
     assert "--paper rai_men: not one of from_height, ground_only_drop, rai_mean, rai_top" in capsys.readouterr().err
 
 
+def test_cli_takes_claim_4s_parts_from_the_config_for_the_ablations_given(tmp_path: Path) -> None:
+    """--parts-from-config finds each ablation's part by what it changes, as the workflow's claims rule does."""
+    import yaml
+
+    from g2a.cli import main
+
+    flat = {2: 0.5, 3: 0.5, 4: 0.5}
+    csv = {name: write_eval(tmp_path / f"{name}.csv", curve) for name, curve in
+           (("go", GO), ("ours", flat), ("two", {2: 0.4, 3: 0.4, 4: 0.4}), ("plain", {2: 0.6, 3: 0.6, 4: 0.6}))}
+    config = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "config.yaml").read_text())
+    config["ablations"] = {"two": {"interval": 2}, "plain": {"train": {"unlabelled_loss": "none"}},
+                           "absent": {"nearest_neighbour": False}}
+    config["paper"]["claims"] = {**config["paper"].get("claims", {}), "rai_mean": 0.1}
+    path = tmp_path / "config.yaml"
+    path.write_text(yaml.safe_dump(config))
+    out = tmp_path / "claims.md"
+    runs_ = ["--run", f"Ground-only={csv['go']}", "--run", f"Ours={csv['ours']}"]
+    ablations = ["--ablation", f"Ours={csv['ours']}", "--ablation", f"two={csv['two']}", "--ablation",
+                 f"plain={csv['plain']}"]
+    assert main(["paper", "claims", "--config", str(path), *runs_, *ablations, "--parts-from-config",
+                 "--markdown", str(out)]) == 0
+    text = out.read_text()
+    assert "| 4. denser sampling helps (1 m ≥ 2 m intervals) | 0.500 ≥ 0.400 | yes | yes |" in text
+    assert "| 4. MixView helps | 0.500 with, 0.600 without (plain; -16.7%) | yes | no |" in text
+    assert "nearest-neighbour" not in text  # its ablation was not given
+    assert "| +11.1% | +10.0% | yes |" in text  # the paper's number from paper.claims
+    assert main(["paper", "claims", "--config", str(path), *runs_, *ablations, "--markdown", str(out)]) == 0
+    assert "4. " not in out.read_text()  # without the flag, no parts: no claim 4
+
+
 @pytest.mark.parametrize(("text", "message"), [
     (None, "no such eval CSV"),
     ("a,b\n1,2\n", "not an eval CSV"),  # a CSV, but not one `g2a eval` wrote

@@ -68,6 +68,7 @@ DOCUMENTED = {"same line": re.compile(TARGET_AFTER.format(gap="[ \t]+")),
 def documented_command_files(repo: Path) -> list[Path]:
     """The files whose text shows snakemake commands to copy: README, configs, scripts, Makefile."""
     return [repo / "README.md", repo / "Makefile", *sorted((repo / "config").glob("*.yaml")),
+            *sorted((repo / "docs").glob("*.md")),
             *sorted((repo / "docs").rglob("*.sh")), *sorted((repo / "benchmarks").glob("*.py"))]
 
 

@@ -67,13 +67,16 @@ def test_page_without_blocks_is_an_error(tmp_path: Path) -> None:
     assert main(["readme", str(page)]) == 2
 
 
-def test_the_readme_holds_the_current_text_of_every_committed_file_it_includes() -> None:
-    """Blocks of files under docs/ (committed, unlike results/) match those files: `g2a readme` was rerun."""
+@pytest.mark.parametrize("page", ["README.md", "docs/measurements.md"])
+def test_the_page_holds_the_current_text_of_every_committed_file_it_includes(page: str) -> None:
+    """Blocks of files under docs/ (committed, unlike results/) match those files: `g2a readme PAGE` was rerun."""
     from g2a.readme import BLOCK
 
     repo = Path(__file__).resolve().parents[1]
-    blocks = {m.group("path"): m.group("body") for m in BLOCK.finditer((repo / "README.md").read_text())}
-    committed = {path: body for path, body in blocks.items() if path.startswith("docs/")}
-    assert committed, "the README includes no committed table"
+    page_path = repo / page
+    blocks = {m.group("path"): m.group("body") for m in BLOCK.finditer(page_path.read_text())}
+    committed = {path: body for path, body in blocks.items()
+                 if (page_path.parent / path).resolve().is_relative_to(repo / "docs")}
+    assert committed, f"{page} includes no committed table"
     for path, body in committed.items():
-        assert body == (repo / path).read_text().rstrip("\n") + "\n", f"rerun `g2a readme README.md` ({path})"
+        assert body == (page_path.parent / path).read_text().rstrip("\n") + "\n", f"rerun `g2a readme {page}` ({path})"

@@ -1,0 +1,139 @@
+#!/usr/bin/env bash
+# The README's measured tables, from the runs in results/ of the checkout it runs in (until the whole paper
+# target has been rerun at the current default, when the README can include results/synth/paper/ instead):
+#   bash docs/make_tables.sh               # the current default (N_1 2,400 iterations, 300 a stage): the
+#     three-seed main table, test sequence and claims, each seed's main table, `make run`'s table and plot, the
+#     paper target's per-class, progression, pseudo-label quality and qualitative files, the job times -> docs/default/
+#   bash docs/make_tables.sh default_300   # the same with N_1 at 800 (the default before; results made with
+#     --configfile config/short_ground.yaml), seed 0 with ema_teacher -> docs/default_300/
+#   bash docs/make_tables.sh ablations     # claim 4's ablations, seed 0, N_1 at 800 -> docs/default_300/
+#   bash docs/make_tables.sh diagnosis [NAME=CHECKOUT[:SEED] …]   # claim 2's cause -> docs/default_300/: seed
+#     0's chain here (N_1 at 800), its claims, pseudo-label quality and job times; each NAME=CHECKOUT (e.g.
+#     long_ground=../run3, run at the current default) adds the same for another checkout where
+#     `snakemake results/synth/eval_N1.csv results/synth/eval_N10.csv [--configfile config/NAME.yaml]` ran
+#     (with :SEED, results/synth/seeds/SEED/eval_N{1,10}.csv). A run stopped before its chain finished: N_1's table.
+set -euo pipefail
+R=results/synth
+ema="$R/variants/ema_teacher"
+# One seed's methods (replica "" for train.seed, "seeds/<s>/" for seed s): --run NAME=CSV for `g2a paper`.
+seed_runs() {
+  local r=$R/$1 v=$ema/$1
+  printf '%s\n' --run "Ground-only=${r}eval_N1.csv" --run "Pseudo-Labeling=${r}eval_pseudo_labeling.csv" \
+    --run "ClassMix=${r}eval_classmix.csv" --run "Ours=${r}eval_N10.csv"
+  if [[ -f ${v}eval_N10.csv ]]; then printf '%s\n' --run "Ours + ema_teacher=${v}eval_N10.csv"; fi
+  printf '%s\n' --run "Oracle=${r}eval_oracle.csv"
+}
+# Seeds 0, 1 and 2 of each method (ema_teacher only where all three ran).
+three_seed_runs() {
+  three() { echo "$R/$1,$R/seeds/1/$1,$R/seeds/2/$1"; }
+  printf '%s\n' --run "Ground-only=$(three eval_N1.csv)" --run "Pseudo-Labeling=$(three eval_pseudo_labeling.csv)" \
+    --run "ClassMix=$(three eval_classmix.csv)" --run "Ours=$(three eval_N10.csv)"
+  if [[ -f $ema/eval_N10.csv && -f $ema/seeds/1/eval_N10.csv && -f $ema/seeds/2/eval_N10.csv ]]; then
+    printf '%s\n' --run "Ours + ema_teacher=$ema/eval_N10.csv,$ema/seeds/1/eval_N10.csv,$ema/seeds/2/eval_N10.csv"
+  fi
+  printf '%s\n' --run "Oracle=$(three eval_oracle.csv)"
+}
+# The three-seed tables, claims and plot into $1.
+three_seed_tables() {
+  local out=$1 seeds; mapfile -t seeds < <(three_seed_runs)
+  g2a paper main "${seeds[@]}" --markdown "$out/main_table_three_seeds.md" \
+    --plot "$out/miou_vs_height_three_seeds.png" > /dev/null
+  g2a paper generalisation "${seeds[@]}" --markdown "$out/generalisation_three_seeds.md" > /dev/null
+  g2a paper claims "${seeds[@]}" --markdown "$out/claims_three_seeds.md" > /dev/null
+}
+
+if [[ ${1:-default} == default ]]; then
+  out=docs/default targets=()
+  mkdir -p "$out"
+  cp "$R/report/miou_table.md" "$R/report/miou_vs_height.png" "$out/"   # `make run`'s table and plot
+  # the paper target's one-seed tables and figures (snakemake results/synth/paper/<file>)
+  cp "$R"/paper/{per_class.md,progression.md,progression.png,pseudolabel_quality.md,qualitative.png} "$out/"
+  three_seed_tables "$out"
+  for seed in 0 1 2; do
+    replica=$([[ $seed == 0 ]] && echo "" || echo "seeds/$seed/")
+    mapfile -t runs < <(seed_runs "$replica")
+    g2a paper main "${runs[@]}" --markdown "$out/main_table_seed$seed.md" > /dev/null
+    for method in N1 N10 pseudo_labeling classmix oracle; do targets+=("$R/${replica}eval_$method.csv"); done
+  done
+  targets+=("$R"/paper/{per_class.md,progression.md,pseudolabel_quality.md,qualitative.png})
+  python benchmarks/job_times.py "${targets[@]}" --markdown "$out/job_times.md" > /dev/null
+  python benchmarks/job_times.py "$R/eval_N10.csv" "$R/report/miou_table.md" \
+    --markdown "$out/make_run_job_times.md" > /dev/null
+  echo "wrote $out: miou_table, miou_vs_height, per_class, progression (+ plot), pseudolabel_quality, qualitative,"\
+       "main_table_three_seeds (+ plot), generalisation_three_seeds, claims_three_seeds, main_table_seed{0,1,2},"\
+       "job_times (all of these), make_run_job_times"
+  exit 0
+fi
+
+out=docs/default_300
+mkdir -p "$out"
+# A seed's Ground-only and Ours, their claims, the chain's pseudo-label quality and job times, from the
+# checkout $1 (train seed $3, default 0): $out/<name>_seed<s>.md, <name>_claims_seed<s>.md,
+# <name>_pseudolabel_quality_seed<s>.md and <name>_job_times[_seed<s>].md.
+diagnose() {
+  local name=$2 seed=${3:-0} replica="" shards=() shard
+  if (( seed != 0 )); then replica="seeds/$seed/"; fi
+  local r=$1/results/synth/$replica chain=$1/results/synth/${replica:-ours/}
+  if [[ ! -f ${r}eval_N10.csv ]]; then   # a run stopped before its chain finished: N_1 alone
+    g2a paper main --run "Ground-only=${r}eval_N1.csv" --markdown "$out/${name}_seed$seed.md" > /dev/null
+    written+=", ${name}_seed$seed"
+    return
+  fi
+  for shard in "${chain}"shards/X*_by_N*.h5; do shards+=(--shard "$shard"); done   # every shard of the chain
+  local runs=(--run "Ground-only=${r}eval_N1.csv" --run "Ours=${r}eval_N10.csv")
+  g2a paper main "${runs[@]}" --markdown "$out/${name}_seed$seed.md" > /dev/null
+  g2a paper claims "${runs[@]}" --markdown "$out/${name}_claims_seed$seed.md" > /dev/null
+  g2a eval-shards --dataset synth "${shards[@]}" --out "${chain}pseudolabel_quality.csv" \
+    --markdown "$out/${name}_pseudolabel_quality_seed$seed.md" > /dev/null
+  local overlay=() times=${name}_job_times dest
+  # the overlay only shapes the job list here (N_1's length does not): config/NAME.yaml where there is one
+  if [[ -f config/$name.yaml ]]; then overlay=(-- --configfile "config/$name.yaml"); fi
+  if (( seed != 0 )); then times+=_seed$seed; fi
+  dest=$(realpath "$out")/$times.md
+  (cd "$1" && python benchmarks/job_times.py "results/synth/${replica}eval_N1.csv" \
+     "results/synth/${replica}eval_N10.csv" --markdown "$dest" "${overlay[@]}" > /dev/null)
+  written+=", ${name}_seed$seed, ${name}_claims_seed$seed, ${name}_pseudolabel_quality_seed$seed, $times"
+}
+if [[ $1 == diagnosis ]]; then
+  written=""
+  diagnose . chain
+  for run in "${@:2}"; do   # NAME=CHECKOUT[:SEED]
+    name=${run%%=*} where=${run#*=}
+    diagnose "${where%%:*}" "$name" "$([[ $where == *:* ]] && echo "${where##*:}" || echo 0)"
+  done
+  echo "wrote $out: ${written#, }"
+  exit 0
+fi
+# The ablations finished so far (name=final eval CSV), one seed, beside seed 0's Ground-only and Ours.
+seed0_chain=(--run "Ground-only=$R/eval_N1.csv" --run "Ours=$R/eval_N10.csv")
+ablations=("${seed0_chain[@]}")
+targets=("$R/eval_N1.csv" "$R/eval_N10.csv")
+for name_csv in stages_600=eval_N10 interval_2=eval_N5 interval_3=eval_N4 no_mixview=eval_N10 \
+                no_nearest_neighbour=eval_N10 mixview_public=eval_N10 scratch=eval_N10; do
+  name=${name_csv%%=*} csv="$R/ablations/${name}/${name_csv#*=}.csv"
+  [[ -f $csv ]] || continue
+  ablations+=(--run "$name=$csv")
+  targets+=("$csv")
+done
+# Claim 4 compares each ablation with the same seed's Ours: seed 0's claims, beside the ablation table (which
+# part of claim 4 each ablation is, from config.yaml's `ablations:`, as the paper target's claims rule has it).
+g2a paper ablations "${ablations[@]}" --markdown "$out/ablations_seed0.md" --plot "$out/ablations_seed0.png" > /dev/null
+g2a paper main "${ablations[@]}" --markdown "$out/ablations_per_height_seed0.md" > /dev/null
+g2a paper claims "${seed0_chain[@]}" "${ablations[@]/--run/--ablation}" --parts-from-config \
+  --markdown "$out/claims_seed0.md" > /dev/null
+python benchmarks/job_times.py "${targets[@]}" --markdown "$out/ablation_job_times.md" \
+  -- --configfile config/long_stages.yaml > /dev/null   # the overlay adds stages_600 and changes nothing else
+if [[ $1 == ablations ]]; then
+  echo "wrote $out: ablations_seed0 (+ plot), ablations_per_height_seed0, claims_seed0, ablation_job_times"
+  exit 0
+fi
+cp "$R/report/miou_table.md" "$R/report/miou_vs_height.png" "$out/"   # `make run`'s table and plot
+mapfile -t seed0 < <(seed_runs "")
+g2a paper main "${seed0[@]}" --markdown "$out/main_table_seed0.md" > /dev/null
+g2a paper generalisation "${seed0[@]}" --markdown "$out/generalisation_seed0.md" > /dev/null
+three_seed_tables "$out"
+python benchmarks/job_times.py results/synth/paper/main_table.csv --markdown "$out/one_seed_job_times.md" \
+  -- --configfile config/one_seed.yaml > /dev/null
+echo "wrote $out: miou_table, miou_vs_height, main_table_seed0, generalisation_seed0, main_table_three_seeds (+ plot),"\
+     "generalisation_three_seeds, ablations_seed0 (+ plot), ablations_per_height_seed0, claims_seed0,"\
+     "ablation_job_times, claims_three_seeds, one_seed_job_times"
