@@ -14,28 +14,34 @@
 #     (with :SEED, results/synth/seeds/SEED/eval_N{1,10}.csv). A run stopped before its chain finished: N_1's table.
 set -euo pipefail
 R=results/synth
-ema="$R/variants/ema_teacher"
-# One seed's methods (replica "" for train.seed, "seeds/<s>/" for seed s): --run NAME=CSV for `g2a paper`.
-seed_runs() {
-  local r=$R/$1 v=$ema/$1
-  printf '%s\n' --run "Ground-only=${r}eval_N1.csv" --run "Pseudo-Labeling=${r}eval_pseudo_labeling.csv" \
-    --run "ClassMix=${r}eval_classmix.csv" --run "Ours=${r}eval_N10.csv"
-  if [[ -f ${v}eval_N10.csv ]]; then printf '%s\n' --run "Ours + ema_teacher=${v}eval_N10.csv"; fi
-  printf '%s\n' --run "Oracle=${r}eval_oracle.csv"
+# The eval CSVs $2 of the seeds $3… of the run in folder $1 ("" or "variants/<v>/") that exist, comma-joined.
+seed_csvs() {
+  local folder=$1 csv=$2 csvs="" seed path
+  for seed in "${@:3}"; do
+    path=$R/$folder$([[ $seed == 0 ]] || echo "seeds/$seed/")$csv
+    if [[ -f $path ]]; then csvs+=",$path"; fi
+  done
+  echo "${csvs#,}"
 }
-# Seeds 0, 1 and 2 of each method (ema_teacher only where all three ran).
-three_seed_runs() {
-  three() { echo "$R/$1,$R/seeds/1/$1,$R/seeds/2/$1"; }
-  printf '%s\n' --run "Ground-only=$(three eval_N1.csv)" --run "Pseudo-Labeling=$(three eval_pseudo_labeling.csv)" \
-    --run "ClassMix=$(three eval_classmix.csv)" --run "Ours=$(three eval_N10.csv)"
-  if [[ -f $ema/eval_N10.csv && -f $ema/seeds/1/eval_N10.csv && -f $ema/seeds/2/eval_N10.csv ]]; then
-    printf '%s\n' --run "Ours + ema_teacher=$ema/eval_N10.csv,$ema/seeds/1/eval_N10.csv,$ema/seeds/2/eval_N10.csv"
-  fi
-  printf '%s\n' --run "Oracle=$(three eval_oracle.csv)"
+# Each method's --run NAME=CSV,… for `g2a paper`, over the seeds $@, those that ran (the tables' `seeds`
+# column counts them).
+seed_runs() {
+  local method folder csv csvs
+  while IFS=: read -r method folder csv; do
+    csvs=$(seed_csvs "$folder" "$csv" "$@")
+    if [[ -n $csvs ]]; then printf '%s\n' --run "$method=$csvs"; fi
+  done <<'RUNS'
+Ground-only::eval_N1.csv
+Pseudo-Labeling::eval_pseudo_labeling.csv
+ClassMix::eval_classmix.csv
+Ours::eval_N10.csv
+Ours + ema_teacher:variants/ema_teacher/:eval_N10.csv
+Oracle::eval_oracle.csv
+RUNS
 }
 # The three-seed tables, claims and plot into $1.
 three_seed_tables() {
-  local out=$1 seeds; mapfile -t seeds < <(three_seed_runs)
+  local out=$1 seeds; mapfile -t seeds < <(seed_runs 0 1 2)
   g2a paper main "${seeds[@]}" --markdown "$out/main_table_three_seeds.md" \
     --plot "$out/miou_vs_height_three_seeds.png" > /dev/null
   g2a paper generalisation "${seeds[@]}" --markdown "$out/generalisation_three_seeds.md" > /dev/null
@@ -51,7 +57,7 @@ if [[ ${1:-default} == default ]]; then
   three_seed_tables "$out"
   for seed in 0 1 2; do
     replica=$([[ $seed == 0 ]] && echo "" || echo "seeds/$seed/")
-    mapfile -t runs < <(seed_runs "$replica")
+    mapfile -t runs < <(seed_runs "$seed")
     g2a paper main "${runs[@]}" --markdown "$out/main_table_seed$seed.md" > /dev/null
     for method in N1 N10 pseudo_labeling classmix oracle; do targets+=("$R/${replica}eval_$method.csv"); done
   done
@@ -128,7 +134,7 @@ if [[ $1 == ablations ]]; then
   exit 0
 fi
 cp "$R/report/miou_table.md" "$R/report/miou_vs_height.png" "$out/"   # `make run`'s table and plot
-mapfile -t seed0 < <(seed_runs "")
+mapfile -t seed0 < <(seed_runs 0)
 g2a paper main "${seed0[@]}" --markdown "$out/main_table_seed0.md" > /dev/null
 g2a paper generalisation "${seed0[@]}" --markdown "$out/generalisation_seed0.md" > /dev/null
 three_seed_tables "$out"
