@@ -3,7 +3,8 @@
 # target has been rerun at the current default, when the README can include results/synth/paper/ instead):
 #   bash docs/make_tables.sh               # the current default (N_1 2,400 iterations, 300 a stage): the
 #     three-seed main table, test sequence and claims, each seed's main table, `make run`'s table and plot, the
-#     paper target's per-class, progression, pseudo-label quality and qualitative files, the job times -> docs/default/
+#     paper target's per-class, progression, pseudo-label quality and qualitative files, claim 4's ablations
+#     (seed 0, those that ran), the job times -> docs/default/
 #   bash docs/make_tables.sh default_300   # the same with N_1 at 800 (the default before; results made with
 #     --configfile config/short_ground.yaml), seed 0 with ema_teacher -> docs/default_300/
 #   bash docs/make_tables.sh ablations     # claim 4's ablations, seed 0, N_1 at 800 -> docs/default_300/
@@ -24,11 +25,12 @@ seed_csvs() {
   echo "${csvs#,}"
 }
 # Each method's --run NAME=CSV,… for `g2a paper`, over the seeds $@, those that ran (the tables' `seeds`
-# column counts them).
+# column counts them). A variant comes only with every seed: its claim compares it with Ours on the same seeds.
 seed_runs() {
   local method folder csv csvs
   while IFS=: read -r method folder csv; do
     csvs=$(seed_csvs "$folder" "$csv" "$@")
+    if [[ $folder == variants/* ]] && (( $(tr , '\n' <<< "$csvs" | grep -c .) < $# )); then continue; fi
     if [[ -n $csvs ]]; then printf '%s\n' --run "$method=$csvs"; fi
   done <<'RUNS'
 Ground-only::eval_N1.csv
@@ -48,6 +50,31 @@ three_seed_tables() {
   g2a paper claims "${seeds[@]}" --markdown "$out/claims_three_seeds.md" > /dev/null
 }
 
+# Claim 4's ablations finished so far (name=final eval CSV), one seed, beside seed 0's Ground-only and Ours,
+# into $1: ablations_seed0 (+ plot), ablations_per_height_seed0, ablation_job_times and claims_seed0 (seed 0's
+# claims, every method's and claim 4's).
+ablation_tables() {
+  local out=$1 seed0_chain=(--run "Ground-only=$R/eval_N1.csv" --run "Ours=$R/eval_N10.csv")
+  local ablations=("${seed0_chain[@]}") targets=("$R/eval_N1.csv" "$R/eval_N10.csv") overlay=() name_csv name csv
+  for name_csv in stages_600=eval_N10 interval_2=eval_N5 interval_3=eval_N4 no_mixview=eval_N10 \
+                  no_nearest_neighbour=eval_N10 mixview_public=eval_N10 scratch=eval_N10; do
+    name=${name_csv%%=*} csv="$R/ablations/${name}/${name_csv#*=}.csv"
+    [[ -f $csv ]] || continue
+    ablations+=(--run "$name=$csv")
+    targets+=("$csv")
+    # config/long_stages.yaml adds stages_600 to the ablations and changes nothing else
+    if [[ $name == stages_600 ]]; then overlay=(-- --configfile config/long_stages.yaml); fi
+  done
+  # Claim 4 compares each ablation with the same seed's Ours: seed 0's claims, beside the ablation table (which
+  # part of claim 4 each ablation is, from config.yaml's `ablations:`, as the paper target's claims rule has it).
+  g2a paper ablations "${ablations[@]}" --markdown "$out/ablations_seed0.md" --plot "$out/ablations_seed0.png" > /dev/null
+  g2a paper main "${ablations[@]}" --markdown "$out/ablations_per_height_seed0.md" > /dev/null
+  local seed0; mapfile -t seed0 < <(seed_runs 0)   # every method of seed 0, the variant's claim with them
+  g2a paper claims "${seed0[@]}" "${ablations[@]/--run/--ablation}" --parts-from-config \
+    --markdown "$out/claims_seed0.md" > /dev/null
+  python benchmarks/job_times.py "${targets[@]}" --markdown "$out/ablation_job_times.md" "${overlay[@]}" > /dev/null
+}
+
 if [[ ${1:-default} == default ]]; then
   out=docs/default targets=()
   mkdir -p "$out"
@@ -55,11 +82,16 @@ if [[ ${1:-default} == default ]]; then
   # the paper target's one-seed tables and figures (snakemake results/synth/paper/<file>)
   cp "$R"/paper/{per_class.md,progression.md,progression.png,pseudolabel_quality.md,qualitative.png} "$out/"
   three_seed_tables "$out"
+  ablation_tables "$out"
   for seed in 0 1 2; do
     replica=$([[ $seed == 0 ]] && echo "" || echo "seeds/$seed/")
     mapfile -t runs < <(seed_runs "$seed")
     g2a paper main "${runs[@]}" --markdown "$out/main_table_seed$seed.md" > /dev/null
     for method in N1 N10 pseudo_labeling classmix oracle; do targets+=("$R/${replica}eval_$method.csv"); done
+  done
+  for seed in 0 1 2; do   # the variants' chains that ran
+    replica=$([[ $seed == 0 ]] && echo "" || echo "seeds/$seed/")
+    for csv in "$R"/variants/*/"${replica}"eval_N10.csv; do [[ -f $csv ]] && targets+=("$csv"); done
   done
   targets+=("$R"/paper/{per_class.md,progression.md,pseudolabel_quality.md,qualitative.png})
   python benchmarks/job_times.py "${targets[@]}" --markdown "$out/job_times.md" > /dev/null
@@ -67,7 +99,8 @@ if [[ ${1:-default} == default ]]; then
     --markdown "$out/make_run_job_times.md" > /dev/null
   echo "wrote $out: miou_table, miou_vs_height, per_class, progression (+ plot), pseudolabel_quality, qualitative,"\
        "main_table_three_seeds (+ plot), generalisation_three_seeds, claims_three_seeds, main_table_seed{0,1,2},"\
-       "job_times (all of these), make_run_job_times"
+       "ablations_seed0 (+ plot), ablations_per_height_seed0, claims_seed0, ablation_job_times,"\
+       "job_times (all but the ablations), make_run_job_times"
   exit 0
 fi
 
@@ -110,25 +143,7 @@ if [[ $1 == diagnosis ]]; then
   echo "wrote $out: ${written#, }"
   exit 0
 fi
-# The ablations finished so far (name=final eval CSV), one seed, beside seed 0's Ground-only and Ours.
-seed0_chain=(--run "Ground-only=$R/eval_N1.csv" --run "Ours=$R/eval_N10.csv")
-ablations=("${seed0_chain[@]}")
-targets=("$R/eval_N1.csv" "$R/eval_N10.csv")
-for name_csv in stages_600=eval_N10 interval_2=eval_N5 interval_3=eval_N4 no_mixview=eval_N10 \
-                no_nearest_neighbour=eval_N10 mixview_public=eval_N10 scratch=eval_N10; do
-  name=${name_csv%%=*} csv="$R/ablations/${name}/${name_csv#*=}.csv"
-  [[ -f $csv ]] || continue
-  ablations+=(--run "$name=$csv")
-  targets+=("$csv")
-done
-# Claim 4 compares each ablation with the same seed's Ours: seed 0's claims, beside the ablation table (which
-# part of claim 4 each ablation is, from config.yaml's `ablations:`, as the paper target's claims rule has it).
-g2a paper ablations "${ablations[@]}" --markdown "$out/ablations_seed0.md" --plot "$out/ablations_seed0.png" > /dev/null
-g2a paper main "${ablations[@]}" --markdown "$out/ablations_per_height_seed0.md" > /dev/null
-g2a paper claims "${seed0_chain[@]}" "${ablations[@]/--run/--ablation}" --parts-from-config \
-  --markdown "$out/claims_seed0.md" > /dev/null
-python benchmarks/job_times.py "${targets[@]}" --markdown "$out/ablation_job_times.md" \
-  -- --configfile config/long_stages.yaml > /dev/null   # the overlay adds stages_600 and changes nothing else
+ablation_tables "$out"
 if [[ $1 == ablations ]]; then
   echo "wrote $out: ablations_seed0 (+ plot), ablations_per_height_seed0, claims_seed0, ablation_job_times"
   exit 0
