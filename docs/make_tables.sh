@@ -88,10 +88,7 @@ if [[ ${1:-default} == default ]]; then
     mapfile -t runs < <(seed_runs "$seed")
     g2a paper main "${runs[@]}" --markdown "$out/main_table_seed$seed.md" > /dev/null
     for method in N1 N10 pseudo_labeling classmix oracle; do targets+=("$R/${replica}eval_$method.csv"); done
-  done
-  for seed in 0 1 2; do   # the variants' chains that ran
-    replica=$([[ $seed == 0 ]] && echo "" || echo "seeds/$seed/")
-    for csv in "$R"/variants/*/"${replica}"eval_N10.csv; do [[ -f $csv ]] && targets+=("$csv"); done
+    for csv in "$R"/variants/*/"${replica}"eval_N10.csv; do [[ -f $csv ]] && targets+=("$csv"); done   # those that ran
   done
   targets+=("$R"/paper/{per_class.md,progression.md,pseudolabel_quality.md,qualitative.png})
   python benchmarks/job_times.py "${targets[@]}" --markdown "$out/job_times.md" > /dev/null
