@@ -41,29 +41,46 @@ Ours + ema_teacher:variants/ema_teacher/:eval_N10.csv
 Oracle::eval_oracle.csv
 RUNS
 }
-# The three-seed tables, claims and plot into $1.
+# Claim 4's ablations, each NAME=its final eval CSV (an interval-K chain ends at the top height's stage).
+ABLATIONS=(stages_600=eval_N10 interval_2=eval_N5 interval_3=eval_N4 no_mixview=eval_N10
+           no_nearest_neighbour=eval_N10 mixview_public=eval_N10 scratch=eval_N10)
+# --run NAME=CSV,… of Ground-only, Ours and each ablation that ran with every one of the seeds $@.
+ablation_seed_runs() {
+  local name_csv name csvs
+  printf '%s\n' --run "Ground-only=$(seed_csvs "" eval_N1.csv "$@")" --run "Ours=$(seed_csvs "" eval_N10.csv "$@")"
+  for name_csv in "${ABLATIONS[@]}"; do
+    name=${name_csv%%=*} csvs=$(seed_csvs "ablations/$name/" "${name_csv#*=}.csv" "$@")
+    if [[ -n $csvs ]] && (( $(tr , '\n' <<< "$csvs" | grep -c .) == $# )); then printf '%s\n' --run "$name=$csvs"; fi
+  done
+}
+
+# The three-seed tables, claims and plot into $1; claim 4's parts whose ablations ran on all three seeds are
+# among the claims, beside their table ablations_three_seeds.
 three_seed_tables() {
-  local out=$1 seeds; mapfile -t seeds < <(seed_runs 0 1 2)
+  local out=$1 seeds ablations claim4=(); mapfile -t seeds < <(seed_runs 0 1 2)
   g2a paper main "${seeds[@]}" --markdown "$out/main_table_three_seeds.md" \
     --plot "$out/miou_vs_height_three_seeds.png" > /dev/null
   g2a paper generalisation "${seeds[@]}" --markdown "$out/generalisation_three_seeds.md" > /dev/null
-  g2a paper claims "${seeds[@]}" --markdown "$out/claims_three_seeds.md" > /dev/null
+  mapfile -t ablations < <(ablation_seed_runs 0 1 2)
+  rm -f "$out/ablations_three_seeds.md"
+  if (( ${#ablations[@]} > 4 )); then   # an ablation beside Ground-only and Ours
+    g2a paper main "${ablations[@]}" --markdown "$out/ablations_three_seeds.md" > /dev/null
+    claim4=("${ablations[@]/--run/--ablation}" --parts-from-config)
+  fi
+  g2a paper claims "${seeds[@]}" "${claim4[@]}" --markdown "$out/claims_three_seeds.md" > /dev/null
 }
 
 # Claim 4's ablations finished so far (name=final eval CSV), one seed, beside seed 0's Ground-only and Ours,
 # into $1: ablations_seed0 (+ plot), ablations_per_height_seed0, ablation_job_times and claims_seed0 (seed 0's
 # claims, every method's and claim 4's).
 ablation_tables() {
-  local out=$1 seed0_chain=(--run "Ground-only=$R/eval_N1.csv" --run "Ours=$R/eval_N10.csv")
-  local ablations=("${seed0_chain[@]}") targets=("$R/eval_N1.csv" "$R/eval_N10.csv") overlay=() name_csv name csv
-  for name_csv in stages_600=eval_N10 interval_2=eval_N5 interval_3=eval_N4 no_mixview=eval_N10 \
-                  no_nearest_neighbour=eval_N10 mixview_public=eval_N10 scratch=eval_N10; do
-    name=${name_csv%%=*} csv="$R/ablations/${name}/${name_csv#*=}.csv"
-    [[ -f $csv ]] || continue
-    ablations+=(--run "$name=$csv")
-    targets+=("$csv")
+  local out=$1 ablations targets=() overlay=() run
+  mapfile -t ablations < <(ablation_seed_runs 0)
+  for run in "${ablations[@]}"; do
+    [[ $run == --run ]] && continue
+    targets+=("${run#*=}")
     # config/long_stages.yaml adds stages_600 to the ablations and changes nothing else
-    if [[ $name == stages_600 ]]; then overlay=(-- --configfile config/long_stages.yaml); fi
+    if [[ $run == stages_600=* ]]; then overlay=(-- --configfile config/long_stages.yaml); fi
   done
   # Claim 4 compares each ablation with the same seed's Ours: seed 0's claims, beside the ablation table (which
   # part of claim 4 each ablation is, from config.yaml's `ablations:`, as the paper target's claims rule has it).

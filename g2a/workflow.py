@@ -360,8 +360,8 @@ class PaperPlan:
     """Which eval CSVs, checkpoints and frame stores each of the paper's tables reads (config `paper:`).
 
     Seeds: the main table's methods run once per seed in `paper.seeds`; the config's train.seed is the main
-    chain (results/<ds>/), any other seed s lives in results/<ds>/seeds/<s>/. Ablations, adaptability and
-    progression use the main seed only.
+    chain (results/<ds>/), any other seed s lives in results/<ds>/seeds/<s>/. The ablations run once per seed
+    in `paper.ablation_seeds` (default: train.seed alone); adaptability and progression use the main seed only.
     """
 
     spec: DatasetSpec
@@ -388,12 +388,22 @@ class PaperPlan:
     def seeds(self) -> list[int]:
         return [int(s) for s in self.options.get("seeds", [self.main_seed])]
 
+    @property
+    def ablation_seeds(self) -> list[int]:
+        return [int(s) for s in self.options.get("ablation_seeds", [self.main_seed])]
+
     def replica(self, seed: int) -> str:
         """'' for the main seed, 'seeds/<s>/' for another."""
         return "" if seed == self.main_seed else f"{SEEDS}/{seed}/"
 
     def chain(self, name: str = MAIN_CHAIN) -> Chain:
         return Chain.from_config(self.spec, self.results, self.config, name)
+
+    def seed_chain(self, name: str, seed: int) -> Chain:
+        """The chain `name` ("ours", "ablations/<v>", "variants/<v>") trained with train seed `seed`."""
+        if seed == self.main_seed:
+            return self.chain(name)
+        return self.chain(f"{SEEDS}/{seed}" if name == MAIN_CHAIN else f"{name}/{SEEDS}/{seed}")
 
     def _names(self, section: str) -> list[str]:
         known = list(self.config.get(section) or {})
@@ -415,9 +425,7 @@ class PaperPlan:
                 ("ClassMix", self._per_seed("eval_classmix.csv")),
                 ("Ours", self._per_seed(f"eval_N{n}.csv"))]
         for variant in self._names("variants"):
-            chain = self.chain(f"variants/{variant}")
-            runs.append((f"Ours + {variant}", [self.root / f"variants/{variant}" / f"{self.replica(seed)}"
-                                               f"eval_N{chain.length}.csv" for seed in self.seeds]))
+            runs.append((f"Ours + {variant}", self._final_evals(f"variants/{variant}", self.seeds)))
         if self.has_oracle:
             runs.append(("Oracle", self._per_seed("eval_oracle.csv")))
         return runs
@@ -427,13 +435,17 @@ class PaperPlan:
         """Whether every height's training frames are labelled (AIRs-Street's are not: no Oracle there)."""
         return all(h.train.labelled for h in self.chain().heights[1:])
 
+    def _final_evals(self, name: str, seeds: list[int]) -> list[Path]:
+        """The eval CSV of the chain `name`'s final model, one per seed."""
+        return [chain.eval_csv(chain.length) for chain in (self.seed_chain(name, seed) for seed in seeds)]
+
     def ablation_runs(self) -> list[tuple[str, list[Path]]]:
-        """Rows of the ablation table: Ground-only, the method (interval 1 m) and each ablation's final model."""
-        runs = [("Ground-only", [self.root / "eval_N1.csv"]),
-                ("Ours", [self.root / f"eval_N{self.chain().length}.csv"])]
-        for name in self._names("ablations"):
-            chain = self.chain(f"ablations/{name}")
-            runs.append((name, [chain.eval_csv(chain.length)]))
+        """Rows of the ablation table: Ground-only, the method (interval 1 m) and each ablation's final model, one
+        eval CSV per seed of `paper.ablation_seeds` (claim 4 compares each ablation with Ours on the same seeds)."""
+        seeds = self.ablation_seeds
+        runs = [("Ground-only", [self.seed_chain(MAIN_CHAIN, seed).eval_csv(1) for seed in seeds]),
+                ("Ours", self._final_evals(MAIN_CHAIN, seeds))]
+        runs += [(name, self._final_evals(f"ablations/{name}", seeds)) for name in self._names("ablations")]
         return runs
 
     def claim_ablations(self) -> tuple[dict[int, str], dict[str, str]]:

@@ -178,6 +178,19 @@ def test_main_rows_cover_every_method_and_seed(plan: PaperPlan) -> None:
     assert runs["Oracle"][1] == R / "seeds/3/eval_oracle.csv"
 
 
+def test_ablation_rows_take_the_ablation_seeds(plan: PaperPlan) -> None:
+    runs = dict(plan.ablation_runs())
+    assert runs == {"Ground-only": [R / "eval_N1.csv"], "Ours": [R / "eval_N4.csv"],
+                    "interval_2": [R / "ablations/interval_2/eval_N2.csv"]}  # heights 1 and 3; train.seed alone
+    three = PaperPlan(plan.spec, plan.results, {**plan.config, "paper": {"seeds": [0], "ablation_seeds": [0, 5]}})
+    runs = dict(three.ablation_runs())
+    assert runs["Ground-only"] == [R / "eval_N1.csv", R / "seeds/5/eval_N1.csv"]
+    assert runs["Ours"] == [R / "eval_N4.csv", R / "seeds/5/eval_N4.csv"]
+    assert runs["interval_2"] == [R / "ablations/interval_2/eval_N2.csv",
+                                  R / "ablations/interval_2/seeds/5/eval_N2.csv"]
+    assert three.seed_chain("ablations/interval_2", 5).settings(three.config, 2)["seed"] == 5
+
+
 def test_no_oracle_row_without_labels_of_the_flight_heights(tmp_path: Path) -> None:
     config = fixture_config(tmp_path, "airs")
     plan = PaperPlan(dataset_spec(config, "fixture"), Path("results"), config)
