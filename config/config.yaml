@@ -133,9 +133,9 @@ ablations:                # chains beside the method: results/<ds>/ablations/<na
   mixview_public: {train: {unlabelled_loss: mixview_public}}  # the public code's MixView
   scratch: {train: {init: scratch}}                      # every stage from scratch, as the paper
 
-variants:                 # improvements beyond the paper: rows of the main table (results/<ds>/variants/<name>/)
-  ema_teacher: {train: {mixview_teacher: ema}}  # MixView's ỹ_i from an EMA of N_i (mean teacher), not N_i itself
-  # confident pseudo-labels lost to the paper's method here (README): --configfile config/variant_confident.yaml
+variants: {}              # improvements beyond the paper: rows of the main table (results/<ds>/variants/<name>/);
+  # none beat the paper's method over three seeds here (README), so each is an overlay that adds its row:
+  # config/variant_ema.yaml (a mean teacher for MixView) and config/variant_confident.yaml, with --configfile
 
 paper:                    # the paper's tables and figures: snakemake --cores 2 results/synth/paper/index.md
   seeds: [0, 1, 2]        # the main table's rows are means over these train seeds (adaptability: train.seed)

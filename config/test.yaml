@@ -34,6 +34,8 @@ pseudolabel: {batch_size: 8, confidence: null}
 eval: {batch_size: 8}
 baselines:
   train: {iterations: 4}
+variants:                 # config.yaml has none: the test's row beyond the paper
+  ema_teacher: {train: {mixview_teacher: ema}}
 ablations:
   no_mixview: {train: {unlabelled_loss: none}}
   no_nearest_neighbour: {nearest_neighbour: false}

@@ -21,9 +21,7 @@ def merged(overlay: str) -> dict:
     return validate(config, CONFIG / overlay)
 
 
-@pytest.mark.parametrize("overlay", ["paper.yaml", "one_seed.yaml", "variant_confident.yaml", "long_stages.yaml",
-                                     "short_stages.yaml", "short_ground.yaml",
-                                     "encoder_mobilenet_v2.yaml"])
+@pytest.mark.parametrize("overlay", sorted(p.name for p in CONFIG.glob("*.yaml") if p.name != "config.yaml"))
 def test_overlay_validates(overlay: str) -> None:
     assert merged(overlay)["datasets"]["synth"]["heights"]
 
@@ -35,11 +33,14 @@ def test_one_seed_runs_every_method_once_and_keeps_the_rest_of_paper() -> None:
     assert {k: v for k, v in paper.items() if k != "seeds"} == {k: v for k, v in base.items() if k != "seeds"}
 
 
-def test_variant_overlay_adds_a_row_beside_the_configured_variants() -> None:
+@pytest.mark.parametrize(("overlay", "name", "entry"), [
+    ("variant_confident.yaml", "confident", {"pseudolabel": {"confidence": 0.9}}),
+    ("variant_ema.yaml", "ema_teacher", {"train": {"mixview_teacher": "ema"}}),
+])
+def test_variant_overlay_adds_a_row_beside_the_configured_variants(overlay: str, name: str, entry: dict) -> None:
     base = yaml.safe_load((CONFIG / "config.yaml").read_text())["variants"]
-    variants = merged("variant_confident.yaml")["variants"]
-    assert "confident" not in base
-    assert variants == {**base, "confident": {"pseudolabel": {"confidence": 0.9}}}
+    assert name not in base
+    assert merged(overlay)["variants"] == {**base, name: entry}
 
 
 def test_stage_length_overlays_change_the_chains_stages_only() -> None:
