@@ -134,7 +134,7 @@ ablations:                # chains beside the method: results/<ds>/ablations/<na
   scratch: {train: {init: scratch}}                      # every stage from scratch, as the paper
 
 variants: {}              # improvements beyond the paper: rows of the main table (results/<ds>/variants/<name>/);
-  # none beat the paper's method over three seeds here (README), so each is an overlay that adds its row:
+  # none beat the paper's method by more than the seeds' spread here (README); each is an overlay adding its row:
   # config/variant_ema.yaml (a mean teacher for MixView) and config/variant_confident.yaml, with --configfile
 
 paper:                    # the paper's tables and figures: snakemake --cores 2 results/synth/paper/index.md

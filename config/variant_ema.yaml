@@ -1,6 +1,6 @@
 # Overlay: the `ema_teacher` variant as a row of the main table (MixView's ỹ_i predicted by a mean teacher, an
-# EMA of N_i's weights, instead of N_i itself). Over three seeds it scored level with the paper's method, 0.422
-# against 0.423 (README), so config.yaml leaves it out and the one-seed main table keeps within its budget.
+# EMA of N_i's weights, instead of N_i itself). It beat the paper's method on seed 0 by less than the seeds'
+# spread (README), and its chain would take one seed's main table over its budget, so config.yaml leaves it out.
 #   snakemake --profile profiles/default results/synth/paper/main_table.csv --configfile config/variant_ema.yaml
 # Snakemake merges it into config.yaml's `variants:`.
 variants:
