@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 from PIL import Image
+from workflow_helpers import write_config
 
 REPO = Path(__file__).resolve().parents[1]
 PAPER = Path("results/synth/paper")
@@ -25,9 +26,9 @@ def read_csv(path: Path) -> list[dict[str, str]]:
 
 @pytest.fixture(scope="module")
 def paper(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A workdir where `snakemake results/synth/paper/index.md` ran on the tiny config (2 seeds)."""
+    """A workdir where `snakemake results/synth/paper/index.md` ran on the tiny config (2 seeds), 1 thread a job."""
     workdir = tmp_path_factory.mktemp("paper")
-    (workdir / "test.yaml").write_text((REPO / "config" / "test.yaml").read_text())
+    write_config(workdir)
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
     command = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--profile",
                str(REPO / "profiles" / "default"), str(PAPER / "index.md"),

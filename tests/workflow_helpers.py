@@ -39,9 +39,15 @@ def snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.Compl
     return result
 
 
+# A tiny job is ~10 s of imports (one thread) around < 1 s of work: with one thread each, two run at once.
+# (tests/slurm/run.sh keeps config/test.yaml's 2 threads: its Slurm run and its local run must agree bitwise.)
+ONE_THREAD_A_JOB = dict.fromkeys(("train", "pseudolabel", "eval", "prepare", "synth"), 1)
+
+
 def base_config(**changes: Any) -> dict[str, Any]:
-    """config/test.yaml with top-level keys replaced by `changes`."""
+    """config/test.yaml, one thread a job, with top-level keys replaced by `changes`."""
     config = yaml.safe_load((REPO / "config" / "test.yaml").read_text())
+    config["threads"] = dict(ONE_THREAD_A_JOB)
     config.update(changes)
     return config
 

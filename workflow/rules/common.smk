@@ -42,7 +42,7 @@ MAX_STAGES = max(len(d["heights"]) for d in config["datasets"].values())
 # `snakemake` with no target runs the main chain of these data sets
 DEFAULT_TARGETS = [(name, len(config["datasets"][name]["heights"])) for name in config.get("default_datasets", ["synth"])]
 # two training jobs on the same cores slow each other down 5x: train jobs get every core they are given
-THREADS = config.get("threads", {"train": 2, "pseudolabel": 2, "eval": 2, "prepare": 1, "synth": 2})
+THREADS = {"train": 2, "pseudolabel": 2, "eval": 2, "prepare": 1, "synth": 2, **config.get("threads", {})}
 
 
 # the effective config (files + --config overrides) that the jobs' g2a commands read; which settings
