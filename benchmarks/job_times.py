@@ -3,7 +3,8 @@ job of the target (as `snakemake -n --forceall TARGET` lists them), grouped by r
 adaptability baselines, tables) and by kind of job (training, pseudo-labelling, evaluation, the rest).
 
 The sum is what the target would take run in one go with one job at a time, from jobs that may have run on
-different days; a job never run shows up as missing, not as zero. Run it in the checkout that holds results/.
+different days; a job never run shows up as missing, not as zero. Run it in the checkout that holds results/,
+or name with --results-in a folder holding another results/ (an archive of `g2a archive`).
 
 Example (the whole paper target, three seeds, as config/config.yaml):
   python benchmarks/job_times.py results/synth/paper/index.md
@@ -30,6 +31,9 @@ def parse_args() -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("targets", nargs="+", help="Snakemake targets; after `--`, Snakemake's own options")
     parser.add_argument("--workdir", type=Path, default=Path("."), help="checkout holding results/")
+    parser.add_argument("--results-in", type=Path,
+                        help="folder holding the results/ whose benchmark files are read (default: the workdir; "
+                             "e.g. an archive written by `g2a archive`)")
     parser.add_argument("--markdown", type=Path, help="also write the table here (e.g. for a README include block)")
     args, rest = parser.parse_known_args()
     args.snakemake_args = [a for a in rest if a != "--"]
@@ -72,7 +76,7 @@ def group_of(benchmark: Path) -> tuple[str, str]:
     return run, kind
 
 
-def time_table(benchmarks: list[Path], workdir: Path) -> list[str]:
+def time_table(benchmarks: list[Path], root: Path) -> list[str]:
     """Markdown lines: jobs, missing jobs and minutes of each kind per run, a total row and a summary line."""
     seconds: dict[str, dict[str, float]] = {}
     jobs: dict[str, int] = defaultdict(int)
@@ -81,7 +85,7 @@ def time_table(benchmarks: list[Path], workdir: Path) -> list[str]:
         run, kind = group_of(benchmark)
         seconds.setdefault(run, dict.fromkeys(KINDS, 0.0))
         jobs[run] += 1
-        path = workdir / benchmark
+        path = root / benchmark
         if path.is_file():
             seconds[run][kind] += job_seconds(path)
         else:
@@ -106,7 +110,8 @@ def time_table(benchmarks: list[Path], workdir: Path) -> list[str]:
 
 def main() -> None:
     args = parse_args()
-    lines = time_table(target_benchmarks(args.targets, args.snakemake_args, args.workdir), args.workdir)
+    benchmarks = target_benchmarks(args.targets, args.snakemake_args, args.workdir)
+    lines = time_table(benchmarks, args.results_in or args.workdir)
     print("\n".join(lines))
     if args.markdown:
         args.markdown.parent.mkdir(parents=True, exist_ok=True)

@@ -5,6 +5,9 @@
 #     three-seed main table, test sequence and claims, each seed's main table, `make run`'s table and plot, the
 #     paper target's per-class, progression, pseudo-label quality and qualitative files, claim 4's ablations
 #     (seed 0, those that ran), the job times -> docs/default/
+#   bash docs/make_tables.sh ablations_seed S   # claim 4's ablations that ran on seed S beside S's Ground-only
+#     and Ours, their claims and job times -> docs/default/{ablations,ablations_per_height,claims}_seedS.md,
+#     ablation_job_times_seedS.md
 #   bash docs/make_tables.sh default_300   # the same with N_1 at 800 (the default before; results made with
 #     --configfile config/short_ground.yaml), seed 0 with ema_teacher -> docs/default_300/
 #   bash docs/make_tables.sh ablations     # claim 4's ablations, seed 0, N_1 at 800 -> docs/default_300/
@@ -13,8 +16,14 @@
 #     long_ground=../run3, run at the current default) adds the same for another checkout where
 #     `snakemake results/synth/eval_N1.csv results/synth/eval_N10.csv [--configfile config/NAME.yaml]` ran
 #     (with :SEED, results/synth/seeds/SEED/eval_N{1,10}.csv). A run stopped before its chain finished: N_1's table.
+#
+# G2A_RUNS=FOLDER reads FOLDER/results/ instead of ./results/: an archive written by `g2a archive --to FOLDER`,
+# which merges the scores and job times of runs made on different days or machines.
 set -euo pipefail
-R=results/synth
+RUNS=${G2A_RUNS:-.}
+R=$RUNS/results/synth
+# A result's path as a Snakemake target (relative to the folder holding results/).
+target() { echo "${1#"$RUNS"/}"; }
 # The eval CSVs $2 of the seeds $3… of the run in folder $1 ("" or "variants/<v>/") that exist, comma-joined.
 seed_csvs() {
   local folder=$1 csv=$2 csvs="" seed path
@@ -70,26 +79,30 @@ three_seed_tables() {
   g2a paper claims "${seeds[@]}" "${claim4[@]}" --markdown "$out/claims_three_seeds.md" > /dev/null
 }
 
-# Claim 4's ablations finished so far (name=final eval CSV), one seed, beside seed 0's Ground-only and Ours,
-# into $1: ablations_seed0 (+ plot), ablations_per_height_seed0, ablation_job_times and claims_seed0 (seed 0's
-# claims, every method's and claim 4's).
+# Claim 4's ablations finished so far (name=final eval CSV) on the seed $2 (default 0), beside that seed's
+# Ground-only and Ours, into $1: ablations_seed<s> (+ plot), ablations_per_height_seed<s>, claims_seed<s> (the
+# seed's claims, every method's that ran and claim 4's) and ablation_job_times (seed 0) or
+# ablation_job_times_seed<s>.
 ablation_tables() {
-  local out=$1 ablations targets=() overlay=() run
-  mapfile -t ablations < <(ablation_seed_runs 0)
+  local out=$1 seed=${2:-0} ablations targets=() overlay=() run
+  mapfile -t ablations < <(ablation_seed_runs "$seed")
   for run in "${ablations[@]}"; do
     [[ $run == --run ]] && continue
-    targets+=("${run#*=}")
+    targets+=("$(target "${run#*=}")")
     # config/long_stages.yaml adds stages_600 to the ablations and changes nothing else
     if [[ $run == stages_600=* ]]; then overlay=(-- --configfile config/long_stages.yaml); fi
   done
-  # Claim 4 compares each ablation with the same seed's Ours: seed 0's claims, beside the ablation table (which
+  # Claim 4 compares each ablation with the same seed's Ours: the seed's claims, beside the ablation table (which
   # part of claim 4 each ablation is, from config.yaml's `ablations:`, as the paper target's claims rule has it).
-  g2a paper ablations "${ablations[@]}" --markdown "$out/ablations_seed0.md" --plot "$out/ablations_seed0.png" > /dev/null
-  g2a paper main "${ablations[@]}" --markdown "$out/ablations_per_height_seed0.md" > /dev/null
-  local seed0; mapfile -t seed0 < <(seed_runs 0)   # every method of seed 0, the variant's claim with them
-  g2a paper claims "${seed0[@]}" "${ablations[@]/--run/--ablation}" --parts-from-config \
-    --markdown "$out/claims_seed0.md" > /dev/null
-  python benchmarks/job_times.py "${targets[@]}" --markdown "$out/ablation_job_times.md" "${overlay[@]}" > /dev/null
+  g2a paper ablations "${ablations[@]}" --markdown "$out/ablations_seed$seed.md" \
+    --plot "$out/ablations_seed$seed.png" > /dev/null
+  g2a paper main "${ablations[@]}" --markdown "$out/ablations_per_height_seed$seed.md" > /dev/null
+  local methods; mapfile -t methods < <(seed_runs "$seed")   # every method of the seed, a variant's claim with them
+  g2a paper claims "${methods[@]}" "${ablations[@]/--run/--ablation}" --parts-from-config \
+    --markdown "$out/claims_seed$seed.md" > /dev/null
+  local times=ablation_job_times; (( seed == 0 )) || times+=_seed$seed
+  python benchmarks/job_times.py "${targets[@]}" --results-in "$RUNS" --markdown "$out/$times.md" \
+    "${overlay[@]}" > /dev/null
 }
 
 if [[ ${1:-default} == default ]]; then
@@ -104,17 +117,29 @@ if [[ ${1:-default} == default ]]; then
     replica=$([[ $seed == 0 ]] && echo "" || echo "seeds/$seed/")
     mapfile -t runs < <(seed_runs "$seed")
     g2a paper main "${runs[@]}" --markdown "$out/main_table_seed$seed.md" > /dev/null
-    for method in N1 N10 pseudo_labeling classmix oracle; do targets+=("$R/${replica}eval_$method.csv"); done
-    for csv in "$R"/variants/*/"${replica}"eval_N10.csv; do [[ -f $csv ]] && targets+=("$csv"); done   # those that ran
+    for method in N1 N10 pseudo_labeling classmix oracle; do
+      targets+=("$(target "$R/${replica}eval_$method.csv")")
+    done
+    for csv in "$R"/variants/*/"${replica}"eval_N10.csv; do   # those that ran
+      if [[ -f $csv ]]; then targets+=("$(target "$csv")"); fi
+    done
   done
-  targets+=("$R"/paper/{per_class.md,progression.md,pseudolabel_quality.md,qualitative.png})
-  python benchmarks/job_times.py "${targets[@]}" --markdown "$out/job_times.md" > /dev/null
-  python benchmarks/job_times.py "$R/eval_N10.csv" "$R/report/miou_table.md" \
-    --markdown "$out/make_run_job_times.md" > /dev/null
+  targets+=(results/synth/paper/{per_class.md,progression.md,pseudolabel_quality.md,qualitative.png})
+  python benchmarks/job_times.py "${targets[@]}" --results-in "$RUNS" --markdown "$out/job_times.md" > /dev/null
+  python benchmarks/job_times.py results/synth/eval_N10.csv results/synth/report/miou_table.md \
+    --results-in "$RUNS" --markdown "$out/make_run_job_times.md" > /dev/null
   echo "wrote $out: miou_table, miou_vs_height, per_class, progression (+ plot), pseudolabel_quality, qualitative,"\
        "main_table_three_seeds (+ plot), generalisation_three_seeds, claims_three_seeds, main_table_seed{0,1,2},"\
        "ablations_seed0 (+ plot), ablations_per_height_seed0, claims_seed0, ablation_job_times,"\
        "job_times (all but the ablations), make_run_job_times"
+  exit 0
+fi
+
+if [[ $1 == ablations_seed ]]; then
+  seed=${2:?"ablations_seed needs the seed, e.g. bash docs/make_tables.sh ablations_seed 1"}
+  ablation_tables docs/default "$seed"
+  echo "wrote docs/default: ablations_seed$seed (+ plot), ablations_per_height_seed$seed, claims_seed$seed,"\
+       "ablation_job_times$( (( seed == 0 )) || echo "_seed$seed")"
   exit 0
 fi
 
@@ -167,8 +192,8 @@ mapfile -t seed0 < <(seed_runs 0)
 g2a paper main "${seed0[@]}" --markdown "$out/main_table_seed0.md" > /dev/null
 g2a paper generalisation "${seed0[@]}" --markdown "$out/generalisation_seed0.md" > /dev/null
 three_seed_tables "$out"
-python benchmarks/job_times.py results/synth/paper/main_table.csv --markdown "$out/one_seed_job_times.md" \
-  -- --configfile config/one_seed.yaml > /dev/null
+python benchmarks/job_times.py results/synth/paper/main_table.csv --results-in "$RUNS" \
+  --markdown "$out/one_seed_job_times.md" -- --configfile config/one_seed.yaml > /dev/null
 echo "wrote $out: miou_table, miou_vs_height, main_table_seed0, generalisation_seed0, main_table_three_seeds (+ plot),"\
      "generalisation_three_seeds, ablations_seed0 (+ plot), ablations_per_height_seed0, claims_seed0,"\
      "ablation_job_times, claims_three_seeds, one_seed_job_times"

@@ -322,6 +322,23 @@ def run_provenance(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- archive -------------------------------------------------------------------------------------------
+def register_archive(sub: argparse._SubParsersAction, add_config: AddConfig) -> None:
+    p = sub.add_parser("archive", help="keep a run's scores, job times, tables and checkpoint provenance in a "
+                                       "folder laid out as results/ (for docs/make_tables.sh's G2A_RUNS)")
+    p.add_argument("--results", default="results", help="the results folder (default: %(default)s)")
+    p.add_argument("--to", required=True, help="archive folder; files go to TO/results/, merged with earlier runs")
+    p.set_defaults(func=run_archive)
+
+
+def run_archive(args: argparse.Namespace) -> int:
+    from g2a.archive import archive_results
+
+    summary = archive_results(Path(args.results), Path(args.to))
+    print(json.dumps({**summary.as_dict(), "archive": str(Path(args.to) / "results")}))
+    return 0
+
+
 # --- readme --------------------------------------------------------------------------------------------
 def register_readme(sub: argparse._SubParsersAction, add_config: AddConfig) -> None:
     p = sub.add_parser("readme", help="refill a page's `<!-- include: FILE -->` blocks from result files")
@@ -340,4 +357,5 @@ def run_readme(args: argparse.Namespace) -> int:
 from g2a.paper_commands import register_paper  # noqa: E402  (its own module: the paper's tables and figures)
 
 REGISTRY = [register_synth, register_prepare, register_inspect, register_pseudolabel, register_train, register_eval,
-            register_eval_shards, register_plot, register_paper, register_provenance, register_readme]
+            register_eval_shards, register_plot, register_paper, register_provenance, register_archive,
+            register_readme]

@@ -45,3 +45,18 @@ def test_timed_run_table_holds_the_command_and_its_wall_minutes() -> None:
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells == ["`snakemake --profile profiles/default results/synth/paper/main_table.csv --configfile "
                      "config/one_seed.yaml`", "49", "AMD EPYC", "2026-12-17 06:00", "2026-12-17 07:15", "75.5"]
+
+
+def test_job_times_reads_benchmarks_below_another_root(tmp_path: Path) -> None:
+    """A target's job times from an archive's results/ (`--results-in`), a job never run counted as missing."""
+    job_times = load("job_times")
+    planned = [Path("results/synth/benchmarks/seeds/1/train_1.tsv"),
+               Path("results/synth/benchmarks/seeds/1/train_2.tsv"),
+               Path("results/synth/benchmarks/seeds/1/eval_10.tsv")]
+    for name, seconds in (("train_1.tsv", 600.0), ("eval_10.tsv", 30.0)):
+        kept = tmp_path / "results/synth/benchmarks/seeds/1" / name
+        kept.parent.mkdir(parents=True, exist_ok=True)
+        kept.write_text(f"s\th:m:s\n{seconds}\t0:10:00\n")
+    lines = job_times.time_table(planned, tmp_path)
+    assert lines[2] == "| seeds/1 | 3 | 1 | 10.0 | 0.0 | 0.5 | 0.0 | 10.5 |"
+    assert lines[-1] == "3 jobs, 1 not run yet; measured jobs add up to 0.17 h (630 s)"
