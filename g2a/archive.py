@@ -31,10 +31,12 @@ class ArchiveSummary:
 
     copied: list[Path] = field(default_factory=list)
     unchanged: list[Path] = field(default_factory=list)
+    kept_archived: list[Path] = field(default_factory=list)  # other contents here, the archived ones kept
 
     def as_dict(self) -> dict[str, int]:
         """Counts, for printing."""
-        return {"copied": len(self.copied), "unchanged": len(self.unchanged)}
+        return {"copied": len(self.copied), "unchanged": len(self.unchanged),
+                "kept_archived": len(self.kept_archived)}
 
 
 def kept_files(results: Path) -> Iterator[Path]:
@@ -77,10 +79,12 @@ def _planned(results: Path, target: Path) -> list[tuple[Path, Path, bytes]]:
     return planned
 
 
-def archive_results(results: Path, archive: Path) -> ArchiveSummary:
+def archive_results(results: Path, archive: Path, keep_archived: bool = False) -> ArchiveSummary:
     """Copy the kept files of `results` and each checkpoint's provenance into `archive`/results/.
 
     Nothing is written if any archived file would change: a folder merges runs, it never mixes two versions.
+    With `keep_archived`, such files keep their archived version instead (a job rerun as a dependency of a new
+    run: the same scores, another timing or code version) and the rest is archived.
     """
     results, archive = Path(results), Path(archive)
     if not results.is_dir():
@@ -88,14 +92,15 @@ def archive_results(results: Path, archive: Path) -> ArchiveSummary:
                        fix="run the workflow first, or name the folder that holds one folder per data set")
     planned = _planned(results, archive / "results")
     for source, dest, data in planned:
-        if dest.exists() and dest.read_bytes() != data:
+        if dest.exists() and dest.read_bytes() != data and not keep_archived:
             raise G2AError(f"already archived with other contents than {source}", path=dest,
-                           fix="archive this run into another folder, or delete the archived file if it is "
-                               "the one that is wrong")
+                           fix="archive this run into another folder, pass --keep-archived to keep the archived "
+                               "version (a job rerun as a dependency), or delete the archived file if it is wrong")
     summary = ArchiveSummary()
     for _, dest, data in planned:
         if dest.exists():
-            summary.unchanged.append(dest.relative_to(archive))
+            same = dest.read_bytes() == data
+            (summary.unchanged if same else summary.kept_archived).append(dest.relative_to(archive))
             continue
         with atomic_path(dest) as tmp:
             tmp.write_bytes(data)

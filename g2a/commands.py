@@ -328,13 +328,16 @@ def register_archive(sub: argparse._SubParsersAction, add_config: AddConfig) -> 
                                        "folder laid out as results/ (for docs/make_tables.sh's G2A_RUNS)")
     p.add_argument("--results", default="results", help="the results folder (default: %(default)s)")
     p.add_argument("--to", required=True, help="archive folder; files go to TO/results/, merged with earlier runs")
+    p.add_argument("--keep-archived", action="store_true",
+                   help="where a file is archived with other contents (a job rerun as a dependency: another "
+                        "timing or code version), keep the archived one instead of stopping")
     p.set_defaults(func=run_archive)
 
 
 def run_archive(args: argparse.Namespace) -> int:
     from g2a.archive import archive_results
 
-    summary = archive_results(Path(args.results), Path(args.to))
+    summary = archive_results(Path(args.results), Path(args.to), keep_archived=args.keep_archived)
     print(json.dumps({**summary.as_dict(), "archive": str(Path(args.to) / "results")}))
     return 0
 

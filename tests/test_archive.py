@@ -91,7 +91,7 @@ def test_archive_refuses_to_change_a_file_and_writes_nothing(tmp_path: Path) -> 
     write(other / "synth/paper/main_table.md", "| new |\n")            # and a file the archive lacks
     with pytest.raises(G2AError, match=r"eval_N1.csv: already archived with other contents") as error:
         archive_results(other, archive)
-    assert "another folder" in str(error.value)
+    assert "another folder" in str(error.value) and "--keep-archived" in str(error.value)
     assert {name: (archive / name).read_bytes() for name in listing(archive)} == before
 
 
@@ -101,3 +101,17 @@ def test_archive_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert json.loads(capsys.readouterr().out)["copied"] == 6
     assert main(["archive", "--results", str(tmp_path / "nothing"), "--to", str(tmp_path / "kept")]) == 2
     assert "nothing: results folder not found" in capsys.readouterr().err
+
+
+def test_keep_archived_keeps_the_archived_version_and_archives_the_rest(tmp_path: Path) -> None:
+    """A job rerun as a dependency of a new run (another timing) keeps its archived version; new files go in."""
+    archive = tmp_path / "archive"
+    archive_results(fake_results(tmp_path / "first"), archive)
+    timing = (archive / "results/synth/benchmarks/train_1.tsv").read_bytes()
+    rerun = fake_results(tmp_path / "rerun")
+    write(rerun / "synth/benchmarks/train_1.tsv", "s\th:m:s\n13.0\t0:00:13\n")   # N_1 again, another timing
+    write(rerun / "synth/ablations/interval_3/eval_N4.csv", "height,miou\n2,0.3\n")  # the new run
+    summary = archive_results(rerun, archive, keep_archived=True)
+    assert [str(p) for p in summary.kept_archived] == ["results/synth/benchmarks/train_1.tsv"]
+    assert [str(p) for p in summary.copied] == ["results/synth/ablations/interval_3/eval_N4.csv"]
+    assert (archive / "results/synth/benchmarks/train_1.tsv").read_bytes() == timing
