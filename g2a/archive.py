@@ -39,9 +39,14 @@ class ArchiveSummary:
                 "kept_archived": len(self.kept_archived)}
 
 
+def _datasets(results: Path) -> list[Path]:
+    """The data set folders of `results` (not its hidden folders such as .config)."""
+    return sorted(p for p in results.iterdir() if p.is_dir() and not p.name.startswith("."))
+
+
 def kept_files(results: Path) -> Iterator[Path]:
     """Every file of `results` (the folder holding one folder per data set) that the archive keeps as is."""
-    for dataset in sorted(p for p in results.iterdir() if p.is_dir() and not p.name.startswith(".")):
+    for dataset in _datasets(results):
         found: set[Path] = set()
         for pattern in KEPT:
             found.update(p for p in dataset.glob(pattern) if p.is_file() and "logs" not in p.parts)
@@ -50,7 +55,7 @@ def kept_files(results: Path) -> Iterator[Path]:
 
 def checkpoints(results: Path) -> Iterator[Path]:
     """Every finished checkpoint below `results`."""
-    for dataset in sorted(p for p in results.iterdir() if p.is_dir() and not p.name.startswith(".")):
+    for dataset in _datasets(results):
         yield from sorted(p for p in dataset.glob("**/*.pt") if p.is_file())
 
 
@@ -91,18 +96,19 @@ def archive_results(results: Path, archive: Path, keep_archived: bool = False) -
         raise G2AError("results folder not found", path=results,
                        fix="run the workflow first, or name the folder that holds one folder per data set")
     planned = _planned(results, archive / "results")
-    for source, dest, data in planned:
-        if dest.exists() and dest.read_bytes() != data and not keep_archived:
-            raise G2AError(f"already archived with other contents than {source}", path=dest,
-                           fix="archive this run into another folder, pass --keep-archived to keep the archived "
-                               "version (a job rerun as a dependency), or delete the archived file if it is wrong")
+    # each destination read once: None where nothing is archived yet, else whether it holds the same bytes
+    same = {dest: (dest.read_bytes() == data) if dest.exists() else None for _, dest, data in planned}
+    conflict = next(((source, dest) for source, dest, _ in planned if same[dest] is False), None)
+    if conflict and not keep_archived:
+        source, dest = conflict
+        raise G2AError(f"already archived with other contents than {source}", path=dest,
+                       fix="archive this run into another folder, pass --keep-archived to keep the archived "
+                           "version (a job rerun as a dependency), or delete the archived file if it is wrong")
     summary = ArchiveSummary()
     for _, dest, data in planned:
-        if dest.exists():
-            same = dest.read_bytes() == data
-            (summary.unchanged if same else summary.kept_archived).append(dest.relative_to(archive))
-            continue
-        with atomic_path(dest) as tmp:
-            tmp.write_bytes(data)
-        summary.copied.append(dest.relative_to(archive))
+        if same[dest] is None:
+            with atomic_path(dest) as tmp:
+                tmp.write_bytes(data)
+        {None: summary.copied, True: summary.unchanged, False: summary.kept_archived}[same[dest]].append(
+            dest.relative_to(archive))
     return summary
