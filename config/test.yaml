@@ -41,7 +41,7 @@ ablations:
   no_nearest_neighbour: {nearest_neighbour: false}
   interval_2: {interval: 2}
 paper:
-  seeds: [0, 1]
+  seeds: [0]             # the suite's paper target: one seed (tests/test_paper_target.py plans two)
   adaptability_stages: [2, 3, 4]
   ablations: [no_mixview, no_nearest_neighbour, interval_2]   # config.yaml's other ablations are merged in too
   qualitative: {frames: 1}

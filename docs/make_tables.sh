@@ -5,9 +5,12 @@
 #     three-seed main table, test sequence and claims, each seed's main table, `make run`'s table and plot, the
 #     paper target's per-class, progression, pseudo-label quality and qualitative files, claim 4's ablations
 #     (seed 0, those that ran), the job times -> docs/default/
-#   bash docs/make_tables.sh ablations_seed S   # claim 4's ablations that ran on seed S beside S's Ground-only
-#     and Ours, their claims and job times -> docs/default/{ablations,ablations_per_height,claims}_seedS.md,
-#     ablation_job_times_seedS.md
+#   bash docs/make_tables.sh ablations_seed S [OUT]   # claim 4's ablations that ran on seed S beside S's
+#     Ground-only and Ours, their claims and job times -> OUT (default docs/default)/
+#     {ablations,ablations_per_height,claims}_seedS.md, ablation_job_times_seedS.md
+#   bash docs/make_tables.sh two_machines S A=ARCHIVE B=ARCHIVE OUT.md   # seed S's Ground-only, Ours and
+#     ablations from two archives (`g2a archive --to`, e.g. of two CPUs), side by side per height, each row named
+#     "<method> (<A or B>)": the same seed and code on two machines; RAI against A's Ground-only
 #   bash docs/make_tables.sh default_300   # the same with N_1 at 800 (the default before; results made with
 #     --configfile config/short_ground.yaml), seed 0 with ema_teacher -> docs/default_300/
 #   bash docs/make_tables.sh ablations     # claim 4's ablations, seed 0, N_1 at 800 -> docs/default_300/
@@ -137,9 +140,32 @@ fi
 
 if [[ $1 == ablations_seed ]]; then
   seed=${2:?"ablations_seed needs the seed, e.g. bash docs/make_tables.sh ablations_seed 1"}
-  ablation_tables docs/default "$seed"
-  echo "wrote docs/default: ablations_seed$seed (+ plot), ablations_per_height_seed$seed, claims_seed$seed,"\
+  out=${3:-docs/default}
+  mkdir -p "$out"
+  ablation_tables "$out" "$seed"
+  echo "wrote $out: ablations_seed$seed (+ plot), ablations_per_height_seed$seed, claims_seed$seed,"\
        "ablation_job_times$( (( seed == 0 )) || echo "_seed$seed")"
+  exit 0
+fi
+
+if [[ $1 == two_machines ]]; then
+  seed=${2:?"two_machines needs: S A=ARCHIVE B=ARCHIVE OUT.md"} out=${5:?"two_machines needs: S A=ARCHIVE B=ARCHIVE OUT.md"}
+  declare -A csvs_of=() && names=() runs=()
+  for machine in "$3" "$4"; do
+    RUNS=${machine#*=} R=${machine#*=}/results/synth
+    mapfile -t part < <(ablation_seed_runs "$seed")
+    for arg in "${part[@]}"; do
+      [[ $arg == --run ]] && continue
+      method=${arg%%=*}
+      [[ -v "csvs_of[$method]" ]] || names+=("$method")
+      csvs_of[$method]+=" ${machine%%=*}=${arg#*=}"
+    done
+  done
+  for method in "${names[@]}"; do   # A's and B's row of each method next to each other
+    for pair in ${csvs_of[$method]}; do runs+=(--run "$method (${pair%%=*})=${pair#*=}"); done
+  done
+  g2a paper main "${runs[@]}" --reference "Ground-only (${3%%=*})" --markdown "$out" > /dev/null
+  echo "wrote $out"
   exit 0
 fi
 

@@ -14,14 +14,18 @@ This is *not* torchmetrics' per-image-averaged MeanIoU nor smp's "macro" IoU (wh
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
-import torch
 
 from g2a.errors import DataError
 
-ArrayLike = torch.Tensor | np.ndarray
+if TYPE_CHECKING:  # torch is imported where tensors are counted: the tables' jobs (RAI, means) go without it
+    import torch
+
+    ArrayLike = torch.Tensor | np.ndarray
 
 
 def _check_shapes(pred: ArrayLike, target: ArrayLike) -> None:
@@ -39,6 +43,8 @@ def _range_error(what: str, low: int, high: int, num_classes: int, ignore_index:
 
 def _confusion_torch(pred: torch.Tensor, target: torch.Tensor, num_classes: int,
                      ignore_index: int | None) -> np.ndarray:
+    import torch
+
     target = target.reshape(-1).long()
     pred = pred.reshape(-1).to(device=target.device).long()
     if ignore_index is not None:
@@ -83,7 +89,8 @@ def confusion_matrix(pred: ArrayLike, target: ArrayLike, num_classes: int,
     if num_classes < 1:
         raise ValueError(f"num_classes must be >= 1, got {num_classes}")
     _check_shapes(pred, target)
-    if isinstance(pred, torch.Tensor) or isinstance(target, torch.Tensor):
+    torch = sys.modules.get("torch")  # not imported: neither can be a tensor
+    if torch is not None and (isinstance(pred, torch.Tensor) or isinstance(target, torch.Tensor)):
         pred_t = pred if isinstance(pred, torch.Tensor) else torch.from_numpy(np.asarray(pred))
         target_t = target if isinstance(target, torch.Tensor) else torch.from_numpy(np.asarray(target))
         return _confusion_torch(pred_t.detach(), target_t.detach(), num_classes, ignore_index)

@@ -79,10 +79,6 @@ def _safe_rai(value: float, reference: float) -> float:
     return rai(value, reference) if reference > 0 else float("nan")
 
 
-def _r(value: float) -> float:
-    return round(float(value), 4)
-
-
 def main_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list[Row]:
     """Paper Tables 3/4: mIoU per flight height, mean and std over heights, RAI of the mean and at the top."""
     return main_table_of(read_runs(runs), reference)
@@ -95,14 +91,14 @@ def main_table_of(scores: Mapping[str, Scores], reference: str = "Ground-only") 
     for name, s in scores.items():
         per_height = s.height_means()
         row: Row = {"method": name, "seeds": s.miou.shape[0]}
-        row.update({f"{s.sequences[k]} ({s.heights[k]:g} m)": _r(v) for k, v in zip(s.flight, per_height,
+        row.update({f"{s.sequences[k]} ({s.heights[k]:g} m)": float(v) for k, v in zip(s.flight, per_height,
                                                                                       strict=True)})
         means = s.mean_over(s.flight)
-        row["mean"] = _r(means.mean())
-        row["mean_seed_std"] = _r(means.std())
-        row["std_over_heights"] = _r(per_height.std())
-        row["rai_mean"] = _r(_safe_rai(per_height.mean(), ref_flight.mean()))
-        row["rai_top"] = _r(_safe_rai(per_height[-1], ref_flight[-1]))
+        row["mean"] = float(means.mean())
+        row["mean_seed_std"] = float(means.std())
+        row["std_over_heights"] = float(per_height.std())
+        row["rai_mean"] = float(_safe_rai(per_height.mean(), ref_flight.mean()))
+        row["rai_top"] = float(_safe_rai(per_height[-1], ref_flight[-1]))
         table.append(row)
     return table
 
@@ -117,8 +113,8 @@ def generalisation_table(runs: Sequence[Runs], reference: str = "Ground-only") -
     table = []
     for name, s in scores.items():
         test = s.mean_over(s.test)
-        table.append({"method": name, "seeds": len(test), "test_miou": _r(test.mean()),
-                      "test_seed_std": _r(test.std()), "rai": _r(_safe_rai(test.mean(), ref_test))})
+        table.append({"method": name, "seeds": len(test), "test_miou": float(test.mean()),
+                      "test_seed_std": float(test.std()), "rai": float(_safe_rai(test.mean(), ref_test))})
     return table
 
 
@@ -126,7 +122,7 @@ def gap_closed(table: Sequence[Row], method: str, reference: str = "Ground-only"
     """Share of the reference-to-Oracle gap in mean mIoU that `method` closes."""
     means = {str(r["method"]): float(r["mean"]) for r in table}  # type: ignore[arg-type]
     gap = means[oracle] - means[reference]
-    return _r((means[method] - means[reference]) / gap) if gap > 0 else float("nan")
+    return float((means[method] - means[reference]) / gap) if gap > 0 else float("nan")
 
 
 def adaptability_table(curves: Mapping[str, Mapping[float, Path]]) -> list[Row]:
@@ -144,7 +140,7 @@ def adaptability_table(curves: Mapping[str, Mapping[float, Path]]) -> list[Row]:
                 continue
             s = read_scores([per[top]])
             columns = [k for k in s.flight if s.heights[k] <= top]
-            row[method] = _r(s.mean_over(columns)[0])
+            row[method] = float(s.mean_over(columns)[0])
         table.append(row)
     return table
 
@@ -155,8 +151,8 @@ def progression_table(stages: Mapping[int, Path]) -> list[Row]:
     for i in sorted(stages):
         s = read_scores([stages[i]])
         row: Row = {"model": f"N{i}"}
-        row.update({s.sequences[k]: _r(s.miou[0, k]) for k in range(len(s.sequences))})
-        row["mean"] = _r(s.mean_over(s.flight)[0])
+        row.update({s.sequences[k]: float(s.miou[0, k]) for k in range(len(s.sequences))})
+        row["mean"] = float(s.mean_over(s.flight)[0])
         table.append(row)
     return table
 
@@ -170,10 +166,10 @@ def ablation_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list
     for name, s in scores.items():
         means = s.mean_over(s.flight)
         mean = means.mean()
-        row: Row = {"variant": name, "seeds": s.miou.shape[0], "mean": _r(mean), "mean_seed_std": _r(means.std())}
+        row: Row = {"variant": name, "seeds": s.miou.shape[0], "mean": float(mean), "mean_seed_std": float(means.std())}
         if s.test:
-            row["test"] = _r(s.mean_over(s.test).mean())
-        row["rai_mean"] = _r(_safe_rai(mean, ref_mean))  # of the unrounded means: the reference's is 0
+            row["test"] = float(s.mean_over(s.test).mean())
+        row["rai_mean"] = float(_safe_rai(mean, ref_mean))  # of the unrounded means: the reference's is 0
         table.append(row)
     return table
 
@@ -188,9 +184,9 @@ def per_class_table(evals: Mapping[str, Path], class_shares: Mapping[str, float]
     names = list(means)
     table = []
     for c in means[names[0]]:
-        row: Row = {"class": c, "share": _r(class_shares.get(c, float("nan")))}
-        row.update({n: _r(means[n][c]) for n in names})
+        row: Row = {"class": c, "share": float(class_shares.get(c, float("nan")))}
+        row.update({n: float(means[n][c]) for n in names})
         if len(names) == 2:
-            row["rai"] = _r(_safe_rai(means[names[1]][c], means[names[0]][c]))
+            row["rai"] = float(_safe_rai(means[names[1]][c], means[names[0]][c]))
         table.append(row)
     return table

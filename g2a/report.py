@@ -41,20 +41,22 @@ def summary_table(evals: dict[str, Path]) -> list[dict[str, object]]:
     for name, values in results.items():
         row: dict[str, object] = {"model": name}
         flight = [m for h, m in values.values() if not math.isnan(h)]
-        row.update({seq: round(m, 4) for seq, (_, m) in values.items()})
-        row["mean"] = round(float(np.mean(flight)), 4)
-        row["std"] = round(float(np.std(flight)), 4)
+        row.update({seq: m for seq, (_, m) in values.items()})
+        row["mean"] = float(np.mean(flight))
+        row["std"] = float(np.std(flight))
         reference = [m for s, (h, m) in baseline.items() if not math.isnan(h)]
-        row[f"rai_vs_{baseline_name}"] = round(rai(float(np.mean(flight)), float(np.mean(reference))), 4)
+        row[f"rai_vs_{baseline_name}"] = rai(float(np.mean(flight)), float(np.mean(reference)))
         table.append(row)
     return table
 
 
 def write_table(path: Path, table: list[dict[str, object]]) -> None:
+    """The table as CSV, floats to 6 decimals (the eval CSVs' own). Rows keep full precision until here and
+    `markdown_table`, so each rounds once: rounding to 4 first, then to 3, turned 0.39447 into 0.395."""
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=list(table[0]))
         writer.writeheader()
-        writer.writerows(table)
+        writer.writerows({k: round(v, 6) if isinstance(v, float) else v for k, v in row.items()} for row in table)
 
 
 def markdown_table(table: list[dict[str, object]]) -> str:

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 from fixtures import fixture_config, make_airs_fixture, make_airsim_fixture
+from workflow_helpers import TARGET, snakemake, write_config
 
 from g2a.config import dataset_spec
 from g2a.data.spec import DatasetSpec
@@ -31,6 +32,16 @@ def airsim_spec(airsim_root: Path) -> DatasetSpec:
 @pytest.fixture
 def airs_spec(airs_root: Path) -> DatasetSpec:
     return dataset_spec(fixture_config(airs_root, "airs"), "fixture")
+
+
+@pytest.fixture(scope="session")
+def tiny_chain(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A workdir where the 4-height chain (results/synth/eval_N4.csv) ran once on the tiny config, one thread a
+    job; shared by the workflow tests and the paper target, so copy it (workflow_helpers.copy_run) to change it."""
+    workdir = tmp_path_factory.mktemp("chain")
+    write_config(workdir)
+    snakemake(workdir, TARGET)
+    return workdir
 
 
 def pytest_terminal_summary(terminalreporter) -> None:

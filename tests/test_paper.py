@@ -23,7 +23,7 @@ from g2a.paper import (
     progression_table,
 )
 from g2a.paper_commands import run_paper
-from g2a.report import markdown_table
+from g2a.report import markdown_table, write_table
 from g2a.workflow import Baselines, Chain, PaperPlan
 
 CLASSES = ("Road", "Car")
@@ -276,10 +276,19 @@ def test_per_class_refuses_a_summary_without_overall_shares(tmp_path: Path, caps
 
 
 def test_ablation_rai_compares_unrounded_means(tmp_path: Path) -> None:
-    """The reference's own RAI is 0, even where its mean rounds (0.123457 -> 0.1235 in the table)."""
+    """The reference's own RAI is 0, and the rows keep the means unrounded (0.123457, not 0.1235)."""
     n1 = write_eval(tmp_path / "n1.csv", {2: 0.123456, 3: 0.123458}, test=0.2)
     n2 = write_eval(tmp_path / "n2.csv", {2: 0.2, 3: 0.2}, test=0.3)
     table = ablation_table([Runs("Ground-only", (n1,)), Runs("no_mixview", (n2,))])
-    assert table[0]["mean"] == 0.1235 and table[0]["rai_mean"] == 0.0
-    assert table[1]["rai_mean"] == round(0.2 / 0.123457 - 1, 4)
+    assert table[0]["mean"] == pytest.approx(0.123457) and table[0]["rai_mean"] == 0.0
+    assert table[1]["rai_mean"] == pytest.approx(0.2 / 0.123457 - 1)
     assert markdown_table(table).splitlines()[2] == "| Ground-only | 1 | 0.123 | 0.000 | 0.200 | 0.000 |"
+
+
+def test_tables_round_once_in_markdown_and_to_six_decimals_in_csv(tmp_path: Path) -> None:
+    """A mean of 0.394466 reads 0.394 (rounded to 4 digits first, it read 0.395) and 0.394466 in the CSV."""
+    n1 = write_eval(tmp_path / "n1.csv", {2: 0.394466, 3: 0.394466}, test=0.2)
+    table = ablation_table([Runs("Ground-only", (n1,))])
+    assert markdown_table(table).splitlines()[2].startswith("| Ground-only | 1 | 0.394 |")
+    write_table(tmp_path / "table.csv", table)
+    assert (tmp_path / "table.csv").read_text().splitlines()[1].startswith("Ground-only,1,0.394466,0.0,")

@@ -1,18 +1,16 @@
-"""The `quick` paper target: every table and figure of results/<ds>/paper/ from the tiny config, with the
-right shape (rows per method, seed and height). The numbers of tiny runs mean nothing; their shape does."""
+"""The `quick` paper target: every table and figure of results/<ds>/paper/ from the tiny config (one seed, on
+top of the conftest's finished chain), with the right shape (rows per method, ablation and height); a dry run
+with two seeds plans each seed's own runs. The numbers of tiny runs mean nothing; their shape does."""
 
 from __future__ import annotations
 
 import csv
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
 from PIL import Image
-from workflow_helpers import write_config
+from workflow_helpers import copy_run, snakemake, write_config
 
 REPO = Path(__file__).resolve().parents[1]
 PAPER = Path("results/synth/paper")
@@ -25,17 +23,28 @@ def read_csv(path: Path) -> list[dict[str, str]]:
 
 
 @pytest.fixture(scope="module")
-def paper(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A workdir where `snakemake results/synth/paper/index.md` ran on the tiny config (2 seeds), 1 thread a job."""
-    workdir = tmp_path_factory.mktemp("paper")
-    write_config(workdir)
-    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
-    command = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--profile",
-               str(REPO / "profiles" / "default"), str(PAPER / "index.md"),
-               "--configfile", str(workdir / "test.yaml")]  # last: --configfile takes every value after it
-    result = subprocess.run(command, cwd=workdir, env=env, capture_output=True, text=True, timeout=1800)
-    assert result.returncode == 0, result.stderr[-4000:]
+def paper(tiny_chain: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A copy of the tiny chain's workdir where `snakemake results/synth/paper/index.md` then ran (1 seed)."""
+    workdir = copy_run(tiny_chain, tmp_path_factory.mktemp("paper"))
+    chain = sorted((workdir / "results/synth/ours").glob("N*.pt"))
+    before = {path: path.stat().st_mtime_ns for path in chain}
+    snakemake(workdir, str(PAPER / "index.md"))
+    assert len(chain) == 4 and {path: path.stat().st_mtime_ns for path in chain} == before, \
+        "the paper target reuses the chain that ran for eval_N4.csv"
     return workdir
+
+
+def test_every_seed_gets_its_own_ground_only_chain_and_baselines(tmp_path: Path) -> None:
+    """With two `paper.seeds` the paper target plans seed 1's copy of every main-table run (a dry run)."""
+    write_config(tmp_path, paper={"seeds": [0, 1]})
+    planned = snakemake(tmp_path, "-n", str(PAPER / "index.md")).stdout
+    outputs = {word for line in planned.splitlines() if line.strip().startswith("output:")
+               for word in line.split(":", 1)[1].replace(",", " ").split()}
+    seed_1 = {f"results/synth/seeds/1/{name}" for name in (
+        "N1.pt", "N4.pt", "eval_N1.csv", "eval_N4.csv", "eval_pseudo_labeling.csv", "eval_classmix.csv",
+        "eval_oracle.csv")} | {"results/synth/variants/ema_teacher/seeds/1/eval_N4.csv"}
+    assert seed_1 <= outputs, sorted(seed_1 - outputs)
+    assert not any("ablations/" in path and "/seeds/1/" in path for path in outputs), "ablations: train.seed"
 
 
 def test_every_table_and_figure_is_made(paper: Path) -> None:
@@ -49,14 +58,14 @@ def test_every_table_and_figure_is_made(paper: Path) -> None:
         with Image.open(paper / PAPER / f"{name}.png") as image:
             assert image.format == "PNG" and min(image.size) > 100
         assert f"]({name}.png)" in index
-    assert config["paper"]["seeds"] == [0, 1]
+    assert config["paper"]["seeds"] == [0]
 
 
-def test_main_table_has_a_row_per_method_with_every_seed(paper: Path) -> None:
+def test_main_table_has_a_row_per_method(paper: Path) -> None:
     rows = read_csv(paper / PAPER / "main_table.csv")
     assert [r["method"] for r in rows] == ["Ground-only", "Pseudo-Labeling", "ClassMix", "Ours",
                                            "Ours + ema_teacher", "Oracle"]
-    assert {r["seeds"] for r in rows} == {"2"}
+    assert {r["seeds"] for r in rows} == {"1"}
     heights = [k for k in rows[0] if k.startswith("uav")]
     assert heights == ["uav02 (2 m)", "uav03 (3 m)", "uav04 (4 m)"]
     for row in rows:

@@ -31,13 +31,10 @@ def planned_jobs(workdir: Path, *targets: str) -> dict[str, int]:
     return jobs
 
 
-@pytest.fixture(scope="module")
-def finished_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A workdir where the whole 4-height chain has run once."""
-    workdir = tmp_path_factory.mktemp("workflow")
-    write_config(workdir)
-    snakemake(workdir, TARGET)
-    return workdir
+@pytest.fixture
+def finished_run(tiny_chain: Path) -> Path:
+    """A workdir where the whole 4-height chain has run once (conftest's, shared: copy it to change it)."""
+    return tiny_chain
 
 
 def test_chain_runs_from_nothing_and_records_provenance(finished_run: Path) -> None:
@@ -131,7 +128,7 @@ def test_results_elsewhere_is_refused_with_the_way_to_move_them(tmp_path: Path) 
     assert "--directory" in result.stdout + result.stderr and not (tmp_path / "out").exists()
 
 
-def test_height_beyond_the_dataset_is_a_clear_error(finished_run: Path, tmp_path: Path) -> None:
+def test_height_beyond_the_dataset_is_a_clear_error(tmp_path: Path) -> None:
     write_config(tmp_path)
     result = snakemake(tmp_path, "-n", "results/synth/eval_N7.csv", check=False)
     assert result.returncode != 0

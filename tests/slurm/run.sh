@@ -12,7 +12,8 @@
 #   5. runs `snakemake --profile profiles/slurm` on config/test.yaml (N_1 shortened to 8 iterations;
 #      target results/synth/eval_N4.csv), overriding on the command line only what this node cannot give
 #      (no GPU, 2 CPUs, its partition), and checks with squeue that the jobs got the profile's resources;
-#   6. runs the same target with profiles/default in a second folder;
+#   6. runs the same target with profiles/default in a second folder, at the same time as step 5 (the Slurm
+#      run waits on sbatch and squeue most of its time);
 #   7. compares checkpoints and the eval CSV byte for byte (provenance line included), and the training
 #      curves in every column but images_per_s (a throughput, which differs from run to run);
 #   8. on any exit: cancels its jobs, stops the daemons it started (by their pids) and removes the folder.
@@ -101,6 +102,7 @@ TMP=$(mktemp -d /tmp/g2a-slurm.XXXXXX)
 chmod 755 "$TMP"
 PIDS=()          # daemons started here, stopped in this order reversed
 CHILD=""         # the running snakemake, in a session (process group) of its own
+LOCAL_CHILD=""   # the local run's snakemake, beside it (same)
 stop_group() {   # pid of a group leader: TERM its group, KILL it after 20 s
     local waited
     kill -TERM -- "-$1" 2>/dev/null || return 0
@@ -119,10 +121,13 @@ cleanup() {
         # SLURM_CONF points at this script's cluster: this touches no other Slurm
         timeout 10 scancel --full --quiet --user="$(id -un)" >/dev/null 2>&1 || true
     fi
-    if [[ -n $CHILD ]] && kill -0 "$CHILD" 2>/dev/null; then
-        log "stopping the running snakemake (pid $CHILD) and its jobs"
-        stop_group "$CHILD"
-    fi
+    local child
+    for child in "$CHILD" "$LOCAL_CHILD"; do
+        if [[ -n $child ]] && kill -0 "$child" 2>/dev/null; then
+            log "stopping the running snakemake (pid $child) and its jobs"
+            stop_group "$child"
+        fi
+    done
     if [[ ${#PIDS[@]} -gt 0 ]]; then
         local i pid waited
         for ((i = ${#PIDS[@]} - 1; i >= 0; i--)); do
@@ -338,6 +343,14 @@ SLURM_DIR=$TMP/run-slurm
 LOCAL_DIR=$TMP/run-local
 prepare_workdir "$SLURM_DIR"
 prepare_workdir "$LOCAL_DIR"
+# the local run goes first, in the background: its jobs fill the Slurm run's waits on the scheduler
+log "running $TARGET locally (profiles/default) in $LOCAL_DIR, beside the Slurm run"
+# (exec setsid: the job is the leader of a process group of its own, which cleanup stops as a whole)
+(cd "$LOCAL_DIR" && exec setsid bash -c 't=$(date +%s)
+    snakemake -s "$1/Snakefile" "$2" --profile "$1/profiles/default" --configfile test.yaml &&
+        echo $(($(date +%s) - t)) >"$3"' _ "$REPO" "$TARGET" "$TMP/local-seconds") \
+    >"$TMP/local-run.log" 2>&1 </dev/null &
+LOCAL_CHILD=$!
 log "running $TARGET through Slurm in $SLURM_DIR"
 t0=$(date +%s)
 # --workflow-profile none: otherwise profiles/default (cores: 2, next to the Snakefile) is stacked on top
@@ -386,15 +399,17 @@ PY
     die 1 "Slurm did not give the jobs the profile's resources (above; squeue: $TMP/jobs.txt)"
 log "$completed Slurm jobs COMPLETED with the profile's CPUs and memory"
 
-# --- 6. the same chain locally ----------------------------------------------------------------------------
-log "running $TARGET locally (profiles/default) in $LOCAL_DIR"
-t0=$(date +%s)
-if ! run_workflow "$LOCAL_DIR" "$TMP/local-run.log" --profile "$REPO/profiles/default"; then
+# --- 6. the same chain locally (started beside the Slurm run, above) -------------------------------------------
+log "waiting for the local run (profiles/default) in $LOCAL_DIR"
+rc=0
+wait "$LOCAL_CHILD" || rc=$?
+LOCAL_CHILD=""
+if [[ $rc -ne 0 ]]; then
     tail -n 40 "$TMP/local-run.log"
     G2A_SLURM_KEEP=1
-    die 3 "the local run failed; full log: $TMP/local-run.log"
+    die 3 "the local run failed (exit $rc); full log: $TMP/local-run.log"
 fi
-LOCAL_S=$(($(date +%s) - t0))
+LOCAL_S=$(<"$TMP/local-seconds")
 log "local run done in ${LOCAL_S}s"
 
 # --- 7. compare -----------------------------------------------------------------------------------------------
