@@ -42,10 +42,10 @@ def summary_table(evals: dict[str, Path]) -> list[dict[str, object]]:
         row: dict[str, object] = {"model": name}
         flight = [m for h, m in values.values() if not math.isnan(h)]
         row.update({seq: m for seq, (_, m) in values.items()})
-        row["mean"] = float(np.mean(flight))
+        mean = row["mean"] = float(np.mean(flight))
         row["std"] = float(np.std(flight))
         reference = [m for s, (h, m) in baseline.items() if not math.isnan(h)]
-        row[f"rai_vs_{baseline_name}"] = rai(float(np.mean(flight)), float(np.mean(reference)))
+        row[f"rai_vs_{baseline_name}"] = rai(mean, float(np.mean(reference)))
         table.append(row)
     return table
 
