@@ -6,8 +6,14 @@ The sum is what the target would take run in one go with one job at a time, from
 different days; a job never run shows up as missing, not as zero. Run it in the checkout that holds results/,
 or name with --results-in a folder holding another results/ (an archive of `g2a archive`).
 
+With --estimate, each job not run yet is given the median time of the same job measured elsewhere in the
+folder (another seed's train_5, another maximum height's train_classmix; a baseline's training or any
+evaluation, if that job itself never ran): what the rest of a target would take on the machine that measured
+them, printed apart from the measured sum.
+
 Example (the whole paper target, three seeds, as config/config.yaml):
   python benchmarks/job_times.py results/synth/paper/index.md
+  python benchmarks/job_times.py results/synth/paper/index.md --estimate
   python benchmarks/job_times.py results/synth/paper/main_table.csv -- --configfile config/one_seed.yaml
   python benchmarks/job_times.py results/synth/paper/index.md --markdown results/synth/benchmarks/paper_times.md
 """
@@ -35,6 +41,8 @@ def parse_args() -> argparse.Namespace:
                         help="folder holding the results/ whose benchmark files are read (default: the workdir; "
                              "e.g. an archive written by `g2a archive`)")
     parser.add_argument("--markdown", type=Path, help="also write the table here (e.g. for a README include block)")
+    parser.add_argument("--estimate", action="store_true",
+                        help="estimate each job not run yet from the same jobs measured in the folder")
     args, rest = parser.parse_known_args()
     args.snakemake_args = [a for a in rest if a != "--"]
     return args
@@ -76,11 +84,38 @@ def group_of(benchmark: Path) -> tuple[str, str]:
     return run, kind
 
 
-def time_table(benchmarks: list[Path], root: Path) -> list[str]:
-    """Markdown lines: jobs, missing jobs and minutes of each kind per run, a total row and a summary line."""
+def job_class(stem: str) -> str:
+    """What a job not measured itself may be estimated from: a chain's stage job only from the same stage
+    (N_1 trains longer), a baseline's training from any baseline's, any evaluation from any evaluation."""
+    if re.fullmatch(r"(train|pseudolabel)_\d+", stem):
+        return stem
+    if stem.startswith("train_"):
+        return "train (baseline)"
+    if stem.startswith("eval_"):
+        return "eval"
+    return re.sub(r"X\d+", "X", stem)  # pseudolabel_X<k>_by_N1: one height's labels by N_1
+
+
+def measured_medians(root: Path, dataset: str) -> tuple[dict[str, float], dict[str, float]]:
+    """Median seconds of every job measured under root/results/<dataset>/benchmarks/, by file stem and by class."""
+    by_stem: dict[str, list[float]] = defaultdict(list)
+    by_class: dict[str, list[float]] = defaultdict(list)
+    for tsv in (root / "results" / dataset / "benchmarks").rglob("*.tsv"):
+        by_stem[tsv.stem].append(job_seconds(tsv))
+        by_class[job_class(tsv.stem)].append(job_seconds(tsv))
+    median = statistics.median
+    return {k: median(v) for k, v in by_stem.items()}, {k: median(v) for k, v in by_class.items()}
+
+
+def time_table(benchmarks: list[Path], root: Path, estimate: bool = False) -> list[str]:
+    """Markdown lines: jobs, missing jobs and minutes of each kind per run, a total row and a summary line
+    (with `estimate`, a column and a line for the missing jobs' estimated minutes)."""
     seconds: dict[str, dict[str, float]] = {}
     jobs: dict[str, int] = defaultdict(int)
     missing: dict[str, int] = defaultdict(int)
+    estimated: dict[str, float] = defaultdict(float)
+    medians: dict[str, tuple[dict[str, float], dict[str, float]]] = {}
+    unknown = 0
     for benchmark in benchmarks:
         run, kind = group_of(benchmark)
         seconds.setdefault(run, dict.fromkeys(KINDS, 0.0))
@@ -88,30 +123,45 @@ def time_table(benchmarks: list[Path], root: Path) -> list[str]:
         path = root / benchmark
         if path.is_file():
             seconds[run][kind] += job_seconds(path)
-        else:
-            missing[run] += 1
+            continue
+        missing[run] += 1
+        if estimate:
+            dataset = benchmark.parts[benchmark.parts.index("benchmarks") - 1]
+            by_stem, by_class = medians.setdefault(dataset, measured_medians(root, dataset))
+            guess = by_stem.get(benchmark.stem, by_class.get(job_class(benchmark.stem)))
+            if guess is None:
+                unknown += 1
+            estimated[run] += guess or 0.0
     header = ["run", "jobs", "missing", *(f"{k} min" for k in KINDS), "total min"]
+    header += ["missing, estimated min"] if estimate else []
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     totals = dict.fromkeys(KINDS, 0.0)
     for run in sorted(seconds):
         for kind in KINDS:
             totals[kind] += seconds[run][kind]
         cells = [f"{seconds[run][k] / 60:.1f}" for k in KINDS]
+        extra = f" {estimated[run] / 60:.1f} |" if estimate else ""
         lines.append(f"| {run} | {jobs[run]} | {missing[run]} | " + " | ".join(cells)
-                     + f" | {sum(seconds[run].values()) / 60:.1f} |")
+                     + f" | {sum(seconds[run].values()) / 60:.1f} |" + extra)
     cells = [f"{totals[k] / 60:.1f}" for k in KINDS]
+    extra = f" {sum(estimated.values()) / 60:.1f} |" if estimate else ""
     lines.append(f"| all | {sum(jobs.values())} | {sum(missing.values())} | " + " | ".join(cells)
-                 + f" | {sum(totals.values()) / 60:.1f} |")
+                 + f" | {sum(totals.values()) / 60:.1f} |" + extra)
     total = sum(totals.values())
     lines += ["", f"{sum(jobs.values())} jobs, {sum(missing.values())} not run yet; "
                   f"measured jobs add up to {total / 3600:.2f} h ({total:.0f} s)"]
+    if estimate:
+        rest = sum(estimated.values())
+        lines[-1] += (f"; the jobs not run yet, estimated from the same jobs measured here, "
+                      f"{rest / 3600:.2f} h ({rest:.0f} s), in all {(total + rest) / 3600:.2f} h"
+                      + (f" (left out, with nothing like them measured: {unknown} jobs)" if unknown else ""))
     return lines
 
 
 def main() -> None:
     args = parse_args()
     benchmarks = target_benchmarks(args.targets, args.snakemake_args, args.workdir)
-    lines = time_table(benchmarks, args.results_in or args.workdir)
+    lines = time_table(benchmarks, args.results_in or args.workdir, args.estimate)
     print("\n".join(lines))
     if args.markdown:
         args.markdown.parent.mkdir(parents=True, exist_ok=True)

@@ -8,6 +8,10 @@
 #   bash docs/make_tables.sh ablations_seed S [OUT]   # claim 4's ablations that ran on seed S beside S's
 #     Ground-only and Ours, their claims and job times -> OUT (default docs/default)/
 #     {ablations,ablations_per_height,claims}_seedS.md, ablation_job_times_seedS.md
+#   bash docs/make_tables.sh adaptability [OUT]   # the paper target's Fig. 8 (train.seed) and its jobs' times
+#     -> OUT (default docs/default)/adaptability.{md,png}, adaptability_job_times.md
+#   bash docs/make_tables.sh shards CHAIN_FOLDER OUT.md   # how right each label shard of one chain is (its
+#     folder in results/, e.g. results/synth/ablations/no_nearest_neighbour/seeds/1; the shards are not archived)
 #   bash docs/make_tables.sh two_machines S A=ARCHIVE B=ARCHIVE OUT.md   # seed S's Ground-only, Ours and
 #     ablations from two archives (`g2a archive --to`, e.g. of two CPUs), side by side per height, each row named
 #     "<method> (<A or B>)": the same seed and code on two machines; RAI against A's Ground-only
@@ -55,7 +59,8 @@ RUNS
 }
 # Claim 4's ablations, each NAME=its final eval CSV (an interval-K chain ends at the top height's stage).
 ABLATIONS=(stages_600=eval_N10 interval_2=eval_N5 interval_3=eval_N4 no_mixview=eval_N10
-           no_nearest_neighbour=eval_N10 mixview_public=eval_N10 scratch=eval_N10)
+           no_nearest_neighbour=eval_N10 mixview_public=eval_N10 scratch=eval_N10
+           scratch_no_nearest_neighbour=eval_N10)
 # --run NAME=CSV,… of Ground-only, Ours and each ablation that ran with every one of the seeds $@.
 ablation_seed_runs() {
   local name_csv name csvs
@@ -145,6 +150,26 @@ if [[ $1 == ablations_seed ]]; then
   ablation_tables "$out" "$seed"
   echo "wrote $out: ablations_seed$seed (+ plot), ablations_per_height_seed$seed, claims_seed$seed,"\
        "ablation_job_times$( (( seed == 0 )) || echo "_seed$seed")"
+  exit 0
+fi
+
+if [[ $1 == adaptability ]]; then
+  out=${2:-docs/default}
+  mkdir -p "$out"
+  cp "$R"/paper/adaptability.{md,png} "$out/"
+  python benchmarks/job_times.py results/synth/paper/adaptability.md --results-in "$RUNS" \
+    --markdown "$out/adaptability_job_times.md" > /dev/null
+  echo "wrote $out: adaptability (+ plot), adaptability_job_times"
+  exit 0
+fi
+
+if [[ $1 == shards ]]; then
+  chain=${2:?"shards needs: CHAIN_FOLDER OUT.md (e.g. results/synth/ablations/no_nearest_neighbour/seeds/1)"}
+  out=${3:?"shards needs: CHAIN_FOLDER OUT.md"}
+  shards=()
+  for shard in "$chain"/shards/X*_by_N*.h5; do shards+=(--shard "$shard"); done
+  g2a eval-shards --dataset synth "${shards[@]}" --out "$chain/pseudolabel_quality.csv" --markdown "$out" > /dev/null
+  echo "wrote $out"
   exit 0
 fi
 

@@ -116,7 +116,7 @@ def _variants(curves: Mapping[str, Mapping[float, float]]) -> list[Row]:
 
 
 def _ablations(curves: Mapping[str, Mapping[float, float]], sampling: Mapping[int, str],
-               without: Mapping[str, str]) -> list[Row]:
+               without: Mapping[str, str], against: Mapping[str, str]) -> list[Row]:
     rows = []
     if len(sampling) >= 2:
         intervals = sorted(sampling)
@@ -124,21 +124,24 @@ def _ablations(curves: Mapping[str, Mapping[float, float]], sampling: Mapping[in
         rows.append(_row(f"4. denser sampling helps ({' ≥ '.join(f'{k} m' for k in intervals)} intervals)",
                          " ≥ ".join(f"{m:.3f}" for m in means), "yes",
                          _yes(all(a >= b for a, b in zip(means, means[1:], strict=False)))))
-    ours = _mean(curves[OURS])
     for part, name in without.items():
-        other = _mean(curves[name])
-        measured = f"{ours:.3f} with, {other:.3f} without ({name}; {rai(ours, other):+.1%})"
-        rows.append(_row(f"4. {part} helps", measured, "yes", _yes(ours > other)))
+        base = against.get(name, OURS)
+        with_part, other = _mean(curves[base]), _mean(curves[name])
+        measured = (f"{with_part:.3f} with{'' if base == OURS else f' ({base})'}, {other:.3f} without "
+                    f"({name}; {rai(with_part, other):+.1%})")
+        rows.append(_row(f"4. {part} helps", measured, "yes", _yes(with_part > other)))
     return rows
 
 
 def claims_table(main: Sequence[Runs], ablations: Sequence[Runs] = (), sampling: Mapping[int, str] | None = None,
-                 without: Mapping[str, str] | None = None, paper: PaperNumbers | None = None) -> list[Row]:
+                 without: Mapping[str, str] | None = None, paper: PaperNumbers | None = None,
+                 against: Mapping[str, str] | None = None) -> list[Row]:
     """Each of the paper's claims on these runs (main: the main table's; ablations: the ablation table's).
 
     `sampling` maps a sampling interval to its ablation run (1 is the method's own, "Ours"); `without` maps
-    a part of the method (e.g. "MixView") to the ablation run that drops it. Claims whose runs are missing
-    (no Oracle, no ablations) have no row.
+    a part of the method (e.g. "MixView") to the ablation run that drops it, compared with Ours unless
+    `against` maps that run to another ablation run (the same changes with the part kept). Claims whose runs
+    are missing (no Oracle, no ablations) have no row.
     """
     paper = paper or PaperNumbers()
     scores = read_runs(main)
@@ -151,13 +154,13 @@ def claims_table(main: Sequence[Runs], ablations: Sequence[Runs] = (), sampling:
     rows += _ours_above_ground_only(curves[OURS], curves[GROUND_ONLY], {str(r["method"]): r for r in table}, paper)
     rows += _ours_above_baselines(curves)
     ablation_curves = {name: _per_height(s) for name, s in read_runs(ablations).items()}
-    named = {*(sampling or {}).values(), *(without or {}).values()}
+    named = {*(sampling or {}).values(), *(without or {}).values(), *(against or {}).values()}
     needed = named | {OURS} if named else set()  # claim 4 compares each ablation with the same seed's Ours
     missing = sorted(needed - set(ablation_curves))
     if missing:
         raise ValueError(f"the claims name ablation runs {', '.join(missing)} that are not among the ablations")
     if ablation_curves:
-        rows += _ablations(ablation_curves, sampling or {}, without or {})
+        rows += _ablations(ablation_curves, sampling or {}, without or {}, against or {})
     if ORACLE in curves:
         rows += _oracle_bounds(curves, table)
     rows += _variants(curves)

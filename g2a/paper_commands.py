@@ -50,6 +50,9 @@ def register_paper(sub: argparse._SubParsersAction, add_config: AddConfig) -> No
                    help="claims: the ablation run that samples every K-th height (1=Ours)")
     p.add_argument("--without", action="append", default=[], metavar="PART=NAME",
                    help="claims: the ablation run without this part of the method (e.g. MixView=no_mixview)")
+    p.add_argument("--against", action="append", default=[], metavar="NAME=OTHER",
+                   help="claims: compare the --without run NAME with the ablation run OTHER, not with Ours "
+                        "(e.g. scratch_no_nearest_neighbour=scratch)")
     p.add_argument("--parts-from-config", action="store_true",
                    help="claims: each --ablation's part of claim 4 (its interval, or the part it drops) and the "
                         "paper's numbers from the config's `ablations:` and `paper.claims:`, as the workflow's "
@@ -169,7 +172,7 @@ def _claims(args: argparse.Namespace):
     from g2a.claims import PaperNumbers, claims_table
 
     fields = {f.name for f in dataclasses.fields(PaperNumbers)}
-    sampling, without, numbers = _config_parts(args) if args.parts_from_config else ({}, {}, {})
+    sampling, without, against, numbers = _config_parts(args) if args.parts_from_config else ({}, {}, {}, {})
     for key, value in _pairs(args.paper, "--paper"):
         if key not in fields:
             raise G2AError(f"--paper {key}: not one of {', '.join(sorted(fields))}")
@@ -182,15 +185,18 @@ def _claims(args: argparse.Namespace):
     except ValueError:
         raise G2AError("--interval K=NAME needs a whole number K") from None
     without |= dict(_pairs(args.without, "--without"))
+    against |= dict(_pairs(args.against, "--against"))
     try:
-        table = claims_table(_runs(args.run), _runs(args.ablation), sampling, without, PaperNumbers(**numbers))
+        table = claims_table(_runs(args.run), _runs(args.ablation), sampling, without, PaperNumbers(**numbers),
+                             against)
     except ValueError as error:
         raise G2AError(str(error), fix="name the runs with --run and --ablation as `g2a paper main` and "
                                        "`g2a paper ablations` do") from None
     return table, None
 
 
-def _config_parts(args: argparse.Namespace) -> tuple[dict[int, str], dict[str, str], dict[str, float]]:
+def _config_parts(args: argparse.Namespace) -> tuple[dict[int, str], dict[str, str], dict[str, str],
+                                                     dict[str, float]]:
     """Claim 4's parts of the --ablation runs and the paper's numbers, from the config (PaperPlan)."""
     from g2a.config import dataset_spec, load_config
     from g2a.workflow import PaperPlan
@@ -199,10 +205,11 @@ def _config_parts(args: argparse.Namespace) -> tuple[dict[int, str], dict[str, s
     name = (config.get("default_datasets") or list(config["datasets"]))[0]  # the parts are the same for every one
     plan = PaperPlan(dataset_spec(config, name), Path("results"), config)
     given = {run.name for run in _runs(args.ablation)}
-    sampling, without = plan.claim_ablations()
+    sampling, without, against = plan.claim_ablations()
     sampling = {k: run for k, run in sampling.items() if run in given}
-    return ((sampling if len(sampling) > 1 else {}), {part: run for part, run in without.items() if run in given},
-            plan.claim_numbers())
+    without = {part: run for part, run in without.items() if run in given and against.get(run, run) in given}
+    against = {run: base for run, base in against.items() if run in without.values()}
+    return (sampling if len(sampling) > 1 else {}), without, against, plan.claim_numbers()
 
 
 def _qualitative(args: argparse.Namespace) -> int:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -238,6 +239,20 @@ class Chain:
         return targets
 
 
+def dropped_parts(ablation: Mapping[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    """Each part of the method that an `ablations:` entry drops, with the rest of what the entry changes."""
+    parts = []
+    if ablation.get("nearest_neighbour") is False:
+        parts.append(("nearest-neighbour pseudo-labelling",
+                      {key: value for key, value in ablation.items() if key != "nearest_neighbour"}))
+    train = dict(ablation.get("train") or {})
+    if train.get("unlabelled_loss") == "none":
+        del train["unlabelled_loss"]
+        rest = {key: value for key, value in ablation.items() if key != "train"}
+        parts.append(("MixView", rest | ({"train": train} if train else {})))
+    return parts
+
+
 def freeze_config(config: dict[str, Any], path: Path) -> Path:
     """Write the effective config (files plus command-line overrides) for the jobs, if it changed."""
     import yaml
@@ -448,25 +463,32 @@ class PaperPlan:
         runs += [(name, self._final_evals(f"ablations/{name}", seeds)) for name in self._names("ablations")]
         return runs
 
-    def claim_ablations(self) -> tuple[dict[int, str], dict[str, str]]:
-        """For claim 4: the ablation run of each sampling interval, and of each part of the method dropped.
+    def claim_ablations(self) -> tuple[dict[int, str], dict[str, str], dict[str, str]]:
+        """For claim 4: the ablation run of each sampling interval, of each part of the method dropped, and the
+        run each of those is compared with where it is not Ours.
 
         Found by what an ablation changes, not by its name: `{interval: k}` alone samples every k-th height,
         `{train: {unlabelled_loss: none}}` alone drops MixView, `{nearest_neighbour: false}` alone drops the
-        nearest-neighbour pseudo-labels.
+        nearest-neighbour pseudo-labels. An ablation that drops a part on top of another ablation's changes
+        (`{nearest_neighbour: false, train: {init: scratch}}` beside `scratch: {train: {init: scratch}}`) is
+        that part's claim against that ablation, keyed "<part> (against <other>)".
         """
-        entries = self.config.get("ablations") or {}
+        entries = {name: self.config["ablations"][name] or {} for name in self._names("ablations")}
         sampling: dict[int, str] = {1: "Ours"}
         without: dict[str, str] = {}
-        for name in self._names("ablations"):
-            entry = entries[name] or {}
+        against: dict[str, str] = {}
+        for name, entry in entries.items():
             if set(entry) == {"interval"}:
                 sampling.setdefault(int(entry["interval"]), name)
-            elif entry == {"train": {"unlabelled_loss": "none"}}:
-                without.setdefault("MixView", name)
-            elif entry == {"nearest_neighbour": False}:
-                without.setdefault("nearest-neighbour pseudo-labelling", name)
-        return (sampling if len(sampling) > 1 else {}), without
+            for part, rest in dropped_parts(entry):
+                if not rest:
+                    without.setdefault(part, name)
+                    continue
+                base = next((other for other, changes in entries.items() if changes == rest), None)
+                if base is not None and f"{part} (against {base})" not in without:
+                    without[f"{part} (against {base})"] = name
+                    against[name] = base
+        return (sampling if len(sampling) > 1 else {}), without, against
 
     def claim_numbers(self) -> dict[str, float]:
         """The paper's numbers that the claims compare against (config paper.claims; g2a.claims defaults)."""

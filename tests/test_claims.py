@@ -74,6 +74,14 @@ def test_ablation_claims_compare_the_chains_they_are_named_for(tmp_path: Path) -
         "paper": "yes", "holds": "no"}
     with pytest.raises(ValueError, match="ablation runs missing"):
         claims_table(main, ablations, without={"MixView": "missing"})
+    # a part dropped on top of another ablation's changes is compared with that ablation, not with Ours
+    rows = by_claim(claims_table(main, ablations, without={"MixView (against every_3)": "no_nn"},
+                                 against={"no_nn": "every_3"}))
+    assert rows["4. MixView (against every_3) helps"] == {
+        "claim": "4. MixView (against every_3) helps",
+        "measured": "0.503 with (every_3), 0.600 without (no_nn; -16.1%)", "paper": "yes", "holds": "no"}
+    with pytest.raises(ValueError, match="ablation runs missing"):
+        claims_table(main, ablations, without={"MixView (against x)": "plain"}, against={"plain": "missing"})
     with pytest.raises(ValueError, match="a run named 'Ours'"):
         claims_table(runs(tmp_path, ground_only=GO))
 
@@ -105,7 +113,8 @@ def test_cli_takes_claim_4s_parts_from_the_config_for_the_ablations_given(tmp_pa
            (("go", GO), ("ours", flat), ("two", {2: 0.4, 3: 0.4, 4: 0.4}), ("plain", {2: 0.6, 3: 0.6, 4: 0.6}))}
     config = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "config.yaml").read_text())
     config["ablations"] = {"two": {"interval": 2}, "plain": {"train": {"unlabelled_loss": "none"}},
-                           "absent": {"nearest_neighbour": False}}
+                           "absent": {"nearest_neighbour": False},
+                           "two_no_nn": {"interval": 2, "nearest_neighbour": False}}
     config["paper"]["claims"] = {**config["paper"].get("claims", {}), "rai_mean": 0.1}
     path = tmp_path / "config.yaml"
     path.write_text(yaml.safe_dump(config))
@@ -116,6 +125,10 @@ def test_cli_takes_claim_4s_parts_from_the_config_for_the_ablations_given(tmp_pa
     assert main(["paper", "claims", "--config", str(path), *runs_, *ablations, "--parts-from-config",
                  "--markdown", str(out)]) == 0
     text = out.read_text()
+    assert main(["paper", "claims", "--config", str(path), *runs_, *ablations, "--ablation",
+                 f"two_no_nn={csv['plain']}", "--parts-from-config", "--markdown", str(out)]) == 0
+    assert ("| 4. nearest-neighbour pseudo-labelling (against two) helps | 0.400 with (two), 0.600 without "
+            "(two_no_nn; -33.3%) | yes | no |") in out.read_text()  # compared with `two`, the same changes but one
     assert "| 4. denser sampling helps (1 m ≥ 2 m intervals) | 0.500 ≥ 0.400 | yes | yes |" in text
     assert "| 4. MixView helps | 0.500 with, 0.600 without (plain; -16.7%) | yes | no |" in text
     assert "nearest-neighbour" not in text  # its ablation was not given

@@ -236,17 +236,24 @@ def test_unknown_names_in_paper_options_are_config_errors(plan: PaperPlan) -> No
 
 
 def test_claims_find_the_ablations_by_what_they_change(plan: PaperPlan) -> None:
-    assert plan.claim_ablations() == ({1: "Ours", 2: "interval_2"}, {})
+    assert plan.claim_ablations() == ({1: "Ours", 2: "interval_2"}, {}, {})
     ablations = {"every_3": {"interval": 3}, "plain": {"train": {"unlabelled_loss": "none"}},
                  "no_nn": {"nearest_neighbour": False}, "mixed": {"interval": 2, "nearest_neighbour": False},
-                 "public": {"train": {"unlabelled_loss": "mixview_public"}}}
+                 "public": {"train": {"unlabelled_loss": "mixview_public"}},
+                 "cold": {"train": {"init": "scratch"}},
+                 "cold_no_nn": {"nearest_neighbour": False, "train": {"init": "scratch"}},
+                 "cold_plain": {"train": {"init": "scratch", "unlabelled_loss": "none"}}}
     other = PaperPlan(plan.spec, plan.results, {**plan.config, "ablations": ablations,
                                                 "paper": {"claims": {"rai_mean": 0.5}}})
-    assert other.claim_ablations() == ({1: "Ours", 3: "every_3"},
-                                       {"MixView": "plain", "nearest-neighbour pseudo-labelling": "no_nn"})
+    # "mixed" drops nearest-neighbour pseudo-labels on top of an interval-2 chain, which is not among them
+    assert other.claim_ablations() == (
+        {1: "Ours", 3: "every_3"},
+        {"MixView": "plain", "nearest-neighbour pseudo-labelling": "no_nn",
+         "nearest-neighbour pseudo-labelling (against cold)": "cold_no_nn", "MixView (against cold)": "cold_plain"},
+        {"cold_no_nn": "cold", "cold_plain": "cold"})
     assert other.claim_numbers() == {"rai_mean": 0.5}
     alone = PaperPlan(plan.spec, plan.results, {**plan.config, "ablations": {"plain": ablations["plain"]}})
-    assert alone.claim_ablations() == ({}, {"MixView": "plain"})  # one interval is no sampling claim
+    assert alone.claim_ablations() == ({}, {"MixView": "plain"}, {})  # one interval is no sampling claim
 
 
 def test_qualitative_defaults_to_lowest_middle_and_top_height(plan: PaperPlan) -> None:

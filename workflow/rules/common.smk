@@ -143,11 +143,12 @@ def run_args(runs, flag="--run"):
 
 
 def claim_args(plan):
-    """`--interval`, `--without` and `--paper` arguments of the claims (g2a.workflow.PaperPlan)."""
-    sampling, without = plan.claim_ablations()
+    """`--interval`, `--without`, `--against` and `--paper` arguments of the claims (g2a.workflow.PaperPlan)."""
+    sampling, without, against = plan.claim_ablations()
     numbers = ((key, f"{value:g}") for key, value in plan.claim_numbers().items())
-    return " ".join([pair_args("--interval", sampling.items()), pair_args("--without", without.items()),
-                     pair_args("--paper", numbers)])
+    parts = [pair_args("--interval", sampling.items()), pair_args("--without", without.items()),
+             pair_args("--paper", numbers)]
+    return " ".join(parts + ([pair_args("--against", against.items())] if against else []))
 
 
 def run_inputs(runs):
