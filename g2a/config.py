@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +16,8 @@ from g2a.errors import ConfigError
 
 SCHEMA_PATH = Path(__file__).resolve().parent / "schemas" / "config.schema.json"
 DEFAULT_CONFIG = Path("config/config.yaml")
+# set by the Snakefile for every job's shell (workflow/rules/common.smk)
+EFFECTIVE_CONFIG_ENV, CONFIG_SNAPSHOT_ENV = "G2A_EFFECTIVE_CONFIG", "G2A_CONFIG_SNAPSHOT"
 # encoders accepted without importing smp/timm (slow): the shipped configs' and the README's; any other
 # name is looked up in smp and timm (tests check that every name here is known to both checks)
 COMMON_ENCODERS = frozenset({"tu-mobilenetv3_small_100", "resnet18", "resnet34", "resnet50", "resnet101"})
@@ -78,9 +81,22 @@ def check_encoder(encoder: str, source: str | Path = "config") -> None:
         raise ConfigError(error.message, path=source, fix=error.fix) from None
 
 
+def planned_config(path: Path) -> Path:
+    """The file to read for config `path`: inside a workflow job, where `path` is the workflow's effective
+    config ($G2A_EFFECTIVE_CONFIG), the snapshot its run was planned with ($G2A_CONFIG_SNAPSHOT; the effective
+    file may have been rewritten since by another invocation in the folder, a dry run with other settings)."""
+    effective, snapshot = os.environ.get(EFFECTIVE_CONFIG_ENV), os.environ.get(CONFIG_SNAPSHOT_ENV)
+    if not effective or not snapshot or not path.is_file() or path.resolve() != Path(effective).resolve():
+        return path
+    if not Path(snapshot).is_file():
+        raise ConfigError(f"the snapshot {snapshot} of the config this workflow run was planned with is gone",
+                          path=path, fix="rerun snakemake: it writes the snapshot again (finished outputs stay)")
+    return Path(snapshot)
+
+
 def load_config(path: str | Path = DEFAULT_CONFIG) -> dict[str, Any]:
-    """Read and validate a YAML config file."""
-    path = Path(path)
+    """Read and validate a YAML config file (in a workflow job: its run's snapshot, `planned_config`)."""
+    path = planned_config(Path(path))
     if not path.is_file():
         raise ConfigError("config file not found", path=path, fix="pass --config PATH (default: config/config.yaml)")
     try:

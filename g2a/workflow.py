@@ -253,18 +253,26 @@ def dropped_parts(ablation: Mapping[str, Any]) -> list[tuple[str, dict[str, Any]
     return parts
 
 
-def freeze_config(config: dict[str, Any], path: Path) -> Path:
-    """Write the effective config (files plus command-line overrides) for the jobs, if it changed."""
+def freeze_config(config: dict[str, Any], path: Path) -> tuple[Path, Path]:
+    """Write the effective config (files plus command-line overrides) for the jobs, if it changed, and its
+    snapshot beside it, named by its hash and never rewritten: (effective file, snapshot).
+
+    The effective file's path is what the rules' params name (so that a config change alone reruns nothing);
+    its contents follow the latest invocation in the folder, a dry run included. A job reads the snapshot its
+    own run was planned with instead (g2a.config.load_config, through the environment the Snakefile sets).
+    """
     import yaml
 
     from g2a.io import atomic_path
 
     plain = json.loads(json.dumps(config, default=str))  # Snakemake hands in dict subclasses
     text = yaml.safe_dump(plain, sort_keys=True)
-    if not path.is_file() or path.read_text() != text:
-        with atomic_path(path) as tmp:
-            tmp.write_text(text)
-    return path
+    snapshot = path.with_name(f"{hashlib.sha256(text.encode()).hexdigest()[:16]}.yaml")
+    for target in (snapshot, path):
+        if not target.is_file() or target.read_text() != text:
+            with atomic_path(target) as tmp:
+                tmp.write_text(text)
+    return path, snapshot
 
 
 def stage_settings_dict(config: dict[str, Any], i: int) -> dict[str, Any]:

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from workflow_helpers import REPO, TARGET, copy_run, snakemake, write_config
+from workflow_helpers import REPO, TARGET, copy_run, snakemake, snakemake_command, write_config
 
 pytestmark = pytest.mark.slow
 
@@ -47,6 +47,8 @@ def test_chain_runs_from_nothing_and_records_provenance(finished_run: Path) -> N
         assert (finished_run / f"results/synth/benchmarks/ours/train_{i}.tsv").is_file()
     assert not list((finished_run / "results/synth/.state").rglob("*.state")), "states are removed when done"
     assert planned_jobs(finished_run, TARGET) == {}, "a finished chain plans nothing"
+    frozen = finished_run / "results/.config"  # the effective config and the snapshot the jobs read
+    assert sorted(p.read_text() for p in frozen.glob("*.yaml")) == [(frozen / "effective.yaml").read_text()] * 2
 
 
 def test_changing_stage_k_reruns_exactly_its_descendants(finished_run: Path, tmp_path: Path) -> None:
@@ -63,6 +65,30 @@ def test_changing_stage_k_reruns_exactly_its_descendants(finished_run: Path, tmp
     for path, (content, mtime) in before.items():
         assert path.read_bytes() == content and path.stat().st_mtime_ns == mtime, path
     assert (workdir / "results/synth/ours/N3.pt").read_bytes() != old_n3
+
+
+def test_a_job_reads_its_runs_config_whatever_the_effective_file_holds_by_then(finished_run: Path,
+                                                                               tmp_path: Path) -> None:
+    """Another invocation in the folder may rewrite results/.config/effective.yaml while a run's jobs go on (a
+    dry run with other settings does): each job reads its own run's snapshot. Here every `g2a` call of the
+    jobs first overwrites the effective file with something that is not a config at all."""
+    workdir = copy_run(finished_run, tmp_path)
+    bin_dir, seen = tmp_path / "bin", tmp_path / "seen.txt"
+    bin_dir.mkdir()
+    (bin_dir / "g2a").write_text(
+        "#!/bin/sh\n"
+        f'echo "$G2A_EFFECTIVE_CONFIG $G2A_CONFIG_SNAPSHOT" >> {seen}\n'
+        'echo "not: [a config" > "$G2A_EFFECTIVE_CONFIG"\n'
+        f'exec {Path(sys.executable).parent / "g2a"} "$@"\n')
+    (bin_dir / "g2a").chmod(0o755)
+    env = {**os.environ, "PATH": os.pathsep.join([str(bin_dir), str(Path(sys.executable).parent), os.environ["PATH"]])}
+    done = subprocess.run(snakemake_command(workdir, TARGET, "-R", "eval_4"), cwd=workdir, env=env,
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    frozen = workdir / "results/.config"
+    snapshot = next(p for p in frozen.glob("*.yaml") if p.name != "effective.yaml")
+    assert seen.read_text().split() == ["results/.config/effective.yaml", f"results/.config/{snapshot.name}"]
+    assert (frozen / "effective.yaml").read_text().startswith("not:")  # what the job's g2a did not read
 
 
 def test_swapped_hyperparameters_are_noticed(finished_run: Path, tmp_path: Path) -> None:

@@ -9,7 +9,14 @@ from fixtures import fixture_config
 
 from g2a.config import dataset_spec
 from g2a.errors import ConfigError
-from g2a.workflow import Baselines, Chain, baseline_settings_dict, stage_settings_dict, train_launcher
+from g2a.workflow import (
+    Baselines,
+    Chain,
+    baseline_settings_dict,
+    freeze_config,
+    stage_settings_dict,
+    train_launcher,
+)
 
 R = Path("results/fixture")
 
@@ -116,3 +123,27 @@ def test_ablation_settings_apply_from_stage_two(tmp_path: Path) -> None:
 def test_training_jobs_start_under_torchrun_with_several_processes() -> None:
     assert train_launcher({"processes": 1}) == train_launcher({}) == "g2a"
     assert train_launcher({"processes": 4}) == "torchrun --standalone --nproc_per_node=4 -m g2a.cli"
+
+
+def test_a_job_reads_the_config_its_run_was_planned_with(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Another invocation in the folder (a dry run with other settings) rewrites the effective config; a job
+    of the first run, told its snapshot by the Snakefile's shell prefix, still reads the first run's config."""
+    import yaml
+
+    from g2a.config import CONFIG_SNAPSHOT_ENV, EFFECTIVE_CONFIG_ENV, load_config
+
+    base = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "config.yaml").read_text())
+    other = {**base, "train": {**base["train"], "iterations": 7}}
+    effective = tmp_path / "results/.config/effective.yaml"
+    first = freeze_config(base, effective)
+    second = freeze_config(other, effective)
+    assert first[0] == second[0] == effective and first[1] != second[1]
+    assert load_config(effective)["train"]["iterations"] == 7  # outside a job: the file as it is now
+    assert load_config(first[1])["train"]["iterations"] == base["train"]["iterations"]
+    monkeypatch.setenv(EFFECTIVE_CONFIG_ENV, str(effective))
+    monkeypatch.setenv(CONFIG_SNAPSHOT_ENV, str(first[1]))
+    assert load_config(effective)["train"]["iterations"] == base["train"]["iterations"]  # the planned one
+    assert freeze_config(base, effective) == first and first[1].read_text() == effective.read_text()
+    first[1].unlink()
+    with pytest.raises(ConfigError, match="snapshot .* is gone"):
+        load_config(effective)

@@ -47,7 +47,13 @@ THREADS = {"train": 2, "pseudolabel": 2, "eval": 2, "prepare": 1, "synth": 2, **
 
 # the effective config (files + --config overrides) that the jobs' g2a commands read; which settings
 # decide a rerun is told by each rule's params, not by this file
-CONFIG_FILE = str(freeze_config(config, RESULTS / ".config" / "effective.yaml"))
+_effective, _snapshot = freeze_config(config, RESULTS / ".config" / "effective.yaml")
+CONFIG_FILE = str(_effective)
+# ... and each job reads this run's snapshot of it (named by its hash, never rewritten), not whatever a later
+# invocation in the folder wrote there: g2a.config.planned_config. (A shell prefix is not part of a rule's
+# code, so it reruns nothing; bash's strict mode is Snakemake's default prefix, kept.)
+shell.prefix(f"set -euo pipefail; export G2A_EFFECTIVE_CONFIG={shlex.quote(str(_effective))} "
+             f"G2A_CONFIG_SNAPSHOT={shlex.quote(str(_snapshot))}; ")
 
 
 def chain_of(wildcards, name=None):
