@@ -132,6 +132,8 @@ ablations:                # chains beside the method: results/<ds>/ablations/<na
   interval_3: {interval: 3}                              # heights 1, 4, 7, 10
   mixview_public: {train: {unlabelled_loss: mixview_public}}  # the public code's MixView
   scratch: {train: {init: scratch}}                      # every stage from scratch, as the paper
+  scratch_no_nearest_neighbour: {nearest_neighbour: false, train: {init: scratch}}  # the paper's own case of
+                          # no_nearest_neighbour: from scratch, N_i sees x_i only through MixView (claims: vs scratch)
 
 variants: {}              # improvements beyond the paper: rows of the main table (results/<ds>/variants/<name>/);
   # none beat the paper's method by more than the seeds' spread here (README); each is an overlay adding its row:

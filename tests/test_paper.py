@@ -256,6 +256,20 @@ def test_claims_find_the_ablations_by_what_they_change(plan: PaperPlan) -> None:
     assert alone.claim_ablations() == ({}, {"MixView": "plain"}, {})  # one interval is no sampling claim
 
 
+def test_the_default_configs_ablations_each_test_a_part_of_claim_4(plan: PaperPlan) -> None:
+    """config.yaml's ablations, found by what they change: every sampling interval and dropped part has its claim."""
+    import yaml
+
+    config = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "config.yaml").read_text())
+    ablations = config["ablations"]
+    default = PaperPlan(plan.spec, plan.results, {**plan.config, "ablations": ablations})
+    assert default.claim_ablations() == (
+        {1: "Ours", 2: "interval_2", 3: "interval_3"},
+        {"MixView": "no_mixview", "nearest-neighbour pseudo-labelling": "no_nearest_neighbour",
+         "nearest-neighbour pseudo-labelling (against scratch)": "scratch_no_nearest_neighbour"},
+        {"scratch_no_nearest_neighbour": "scratch"})
+
+
 def test_qualitative_defaults_to_lowest_middle_and_top_height(plan: PaperPlan) -> None:
     labels = [label for label, _ in plan.qualitative_stores()]
     assert labels[0] == "2 m" and labels[-1] == "4 m" and len(labels) == 3
