@@ -127,7 +127,9 @@ def time_table(benchmarks: list[Path], root: Path, estimate: bool = False) -> li
         missing[run] += 1
         if estimate:
             dataset = benchmark.parts[benchmark.parts.index("benchmarks") - 1]
-            by_stem, by_class = medians.setdefault(dataset, measured_medians(root, dataset))
+            if dataset not in medians:
+                medians[dataset] = measured_medians(root, dataset)
+            by_stem, by_class = medians[dataset]
             guess = by_stem.get(benchmark.stem, by_class.get(job_class(benchmark.stem)))
             if guess is None:
                 unknown += 1
