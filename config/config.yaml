@@ -141,7 +141,7 @@ variants: {}              # improvements beyond the paper: rows of the main tabl
 
 paper:                    # the paper's tables and figures: snakemake --cores 2 results/synth/paper/index.md
   seeds: [0, 1, 2]        # the main table's rows are means over these train seeds (adaptability: train.seed)
-  ablation_seeds: [0]     # the ablation table's and claim 4's train seeds (each seed: 116 min of ablations, 2 fast cores)
+  ablation_seeds: [0]     # the ablation table's and claim 4's train seeds (cost a seed: docs/default/xeon/ablation_job_times_seed1.md)
   adaptability_stages: [4, 7, 10]   # maximum heights of Fig. 8 (each costs two baseline trainings on 2 cores)
   qualitative: {frames: 1}   # frames per height; heights: lowest, middle, top flight height unless listed
   claims:                 # what results/<ds>/paper/claims.md compares against: the paper's AirSim-Drone numbers

@@ -57,6 +57,13 @@ Ours + ema_teacher:variants/ema_teacher/:eval_N10.csv
 Oracle::eval_oracle.csv
 RUNS
 }
+# How right every label shard of the chain in folder $1 is (against the true labels) -> Markdown $2; the CSV
+# beside the shards, $1/pseudolabel_quality.csv.
+shard_quality() {
+  local shards=() shard
+  for shard in "${1%/}"/shards/X*_by_N*.h5; do shards+=(--shard "$shard"); done
+  g2a eval-shards --dataset synth "${shards[@]}" --out "${1%/}/pseudolabel_quality.csv" --markdown "$2" > /dev/null
+}
 # Claim 4's ablations, each NAME=its final eval CSV (an interval-K chain ends at the top height's stage).
 ABLATIONS=(stages_600=eval_N10 interval_2=eval_N5 interval_3=eval_N4 no_mixview=eval_N10
            no_nearest_neighbour=eval_N10 mixview_public=eval_N10 scratch=eval_N10
@@ -166,9 +173,7 @@ fi
 if [[ $1 == shards ]]; then
   chain=${2:?"shards needs: CHAIN_FOLDER OUT.md (e.g. results/synth/ablations/no_nearest_neighbour/seeds/1)"}
   out=${3:?"shards needs: CHAIN_FOLDER OUT.md"}
-  shards=()
-  for shard in "$chain"/shards/X*_by_N*.h5; do shards+=(--shard "$shard"); done
-  g2a eval-shards --dataset synth "${shards[@]}" --out "$chain/pseudolabel_quality.csv" --markdown "$out" > /dev/null
+  shard_quality "$chain" "$out"
   echo "wrote $out"
   exit 0
 fi
@@ -200,7 +205,7 @@ mkdir -p "$out"
 # checkout $1 (train seed $3, default 0): $out/<name>_seed<s>.md, <name>_claims_seed<s>.md,
 # <name>_pseudolabel_quality_seed<s>.md and <name>_job_times[_seed<s>].md.
 diagnose() {
-  local name=$2 seed=${3:-0} replica="" shards=() shard
+  local name=$2 seed=${3:-0} replica=""
   if (( seed != 0 )); then replica="seeds/$seed/"; fi
   local r=$1/results/synth/$replica chain=$1/results/synth/${replica:-ours/}
   if [[ ! -f ${r}eval_N10.csv ]]; then   # a run stopped before its chain finished: N_1 alone
@@ -208,12 +213,10 @@ diagnose() {
     written+=", ${name}_seed$seed"
     return
   fi
-  for shard in "${chain}"shards/X*_by_N*.h5; do shards+=(--shard "$shard"); done   # every shard of the chain
   local runs=(--run "Ground-only=${r}eval_N1.csv" --run "Ours=${r}eval_N10.csv")
   g2a paper main "${runs[@]}" --markdown "$out/${name}_seed$seed.md" > /dev/null
   g2a paper claims "${runs[@]}" --markdown "$out/${name}_claims_seed$seed.md" > /dev/null
-  g2a eval-shards --dataset synth "${shards[@]}" --out "${chain}pseudolabel_quality.csv" \
-    --markdown "$out/${name}_pseudolabel_quality_seed$seed.md" > /dev/null
+  shard_quality "$chain" "$out/${name}_pseudolabel_quality_seed$seed.md"
   local overlay=() times=${name}_job_times dest
   # the overlay only shapes the job list here (N_1's length does not): config/NAME.yaml where there is one
   if [[ -f config/$name.yaml ]]; then overlay=(-- --configfile "config/$name.yaml"); fi

@@ -154,6 +154,7 @@ def claim_args(plan):
     numbers = ((key, f"{value:g}") for key, value in plan.claim_numbers().items())
     parts = [pair_args("--interval", sampling.items()), pair_args("--without", without.items()),
              pair_args("--paper", numbers)]
+    # --against only where there is one: the rule's params (and so its reruns) stay as they were without
     return " ".join(parts + ([pair_args("--against", against.items())] if against else []))
 
 
