@@ -10,7 +10,8 @@
 #   3. starts munged, slurmctld and slurmd by hand (no systemd) on loopback, on two free ports;
 #   4. waits (bounded) until `sinfo` shows the node idle;
 #   5. runs `snakemake --profile profiles/slurm` on config/test.yaml (N_1 shortened to 8 iterations;
-#      target results/synth/eval_N4.csv), overriding on the command line only what this node cannot give
+#      target results/synth/eval_N2.csv: every kind of job -- synth, prepare, train_1, pseudolabel_2, train_2,
+#      eval_2 -- once; a longer chain only repeats them, at some 20 s of Slurm polling a job), overriding on the command line only what this node cannot give
 #      (no GPU, 2 CPUs, its partition), and checks with squeue that the jobs got the profile's resources;
 #   6. runs the same target with profiles/default in a second folder, at the same time as step 5 (the Slurm
 #      run waits on sbatch and squeue most of its time);
@@ -28,7 +29,9 @@
 set -euo pipefail
 
 REPO=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
-TARGET=results/synth/eval_N4.csv
+TARGET=results/synth/eval_N2.csv
+LAST_STAGE=${TARGET##*eval_N}
+LAST_STAGE=${LAST_STAGE%.csv}  # N_1..N_2
 CONFIG=$REPO/config/test.yaml
 PROFILE=$REPO/profiles/slurm
 PARTITION=debug
@@ -435,12 +438,14 @@ while IFS= read -r rel; do
     fi
 done < <(cd "$LOCAL_DIR" && find results/synth -type f \( -name 'N*.pt' -o -name 'N*.curve.csv' \
     -o -name 'eval_N*.csv' \) | sort)
-[[ $compared -ge 9 ]] || die 1 "only $compared checkpoints/curves/eval CSVs in the local run (expected 4+4+1)"
+expected=$((2 * LAST_STAGE + 1))  # N_i.pt and N_i.curve.csv for i <= LAST_STAGE, and the eval CSV
+[[ $compared -eq $expected ]] ||
+    die 1 "$compared checkpoints/curves/eval CSVs in the local run, not $expected (N1..N$LAST_STAGE and $TARGET)"
 if [[ ${#differ[@]} -gt 0 ]]; then
     G2A_SLURM_KEEP=1
     printf '  differs: %s\n' "${differ[@]}"
     die 1 "${#differ[@]} of $compared outputs differ between $SLURM_DIR and $LOCAL_DIR"
 fi
-log "$compared outputs identical: N1..N4 checkpoints and $TARGET byte for byte, curves but for images_per_s"
+log "$compared outputs identical: N1..N$LAST_STAGE checkpoints and $TARGET byte for byte, curves but for images_per_s"
 log "wall times: Slurm run ${SLURM_S}s, local run ${LOCAL_S}s, whole script $(($(date +%s) - START))s"
 echo "PASS"
