@@ -10,6 +10,9 @@
 #     {ablations,ablations_per_height,claims}_seedS.md, ablation_job_times_seedS.md
 #   bash docs/make_tables.sh adaptability [OUT]   # the paper target's Fig. 8 (train.seed) and its jobs' times
 #     -> OUT (default docs/default)/adaptability.{md,png}, adaptability_job_times.md
+#   bash docs/make_tables.sh main_seeds OUT SEED [SEED ...]   # each seed's main table (the methods that ran),
+#     the main table, test sequence and claims over those seeds, their jobs' times -> OUT/main_table_seed<s>.md,
+#     main_table_seeds_<s1>_<s2>.md (+ plot), generalisation_seeds_…, claims_seeds_…, main_job_times_seeds_…
 #   bash docs/make_tables.sh shards CHAIN_FOLDER OUT.md   # how right each label shard of one chain is (its
 #     folder in results/, e.g. results/synth/ablations/no_nearest_neighbour/seeds/1; the shards are not archived)
 #   bash docs/make_tables.sh two_machines S A=ARCHIVE B=ARCHIVE OUT.md   # seed S's Ground-only, Ours and
@@ -175,6 +178,27 @@ if [[ $1 == shards ]]; then
   out=${3:?"shards needs: CHAIN_FOLDER OUT.md"}
   shard_quality "$chain" "$out"
   echo "wrote $out"
+  exit 0
+fi
+
+if [[ $1 == main_seeds ]]; then
+  out=${2:?"main_seeds needs: OUT SEED [SEED ...]"} && shift 2
+  (( $# > 0 )) || { echo "main_seeds needs the seeds, e.g. bash docs/make_tables.sh main_seeds docs/default/xeon 0 1" >&2; exit 2; }
+  mkdir -p "$out"
+  seeds=$(IFS=_; echo "$*") targets=()
+  for seed in "$@"; do
+    replica=$([[ $seed == 0 ]] && echo "" || echo "seeds/$seed/")
+    mapfile -t runs < <(seed_runs "$seed")
+    g2a paper main "${runs[@]}" --markdown "$out/main_table_seed$seed.md" > /dev/null
+    for method in N1 N10 pseudo_labeling classmix oracle; do targets+=("results/synth/${replica}eval_$method.csv"); done
+  done
+  mapfile -t runs < <(seed_runs "$@")   # each method over the seeds it ran with
+  g2a paper main "${runs[@]}" --markdown "$out/main_table_seeds_$seeds.md" --plot "$out/miou_vs_height_seeds_$seeds.png" > /dev/null
+  g2a paper generalisation "${runs[@]}" --markdown "$out/generalisation_seeds_$seeds.md" > /dev/null
+  g2a paper claims "${runs[@]}" --markdown "$out/claims_seeds_$seeds.md" > /dev/null
+  python benchmarks/job_times.py "${targets[@]}" --results-in "$RUNS" --markdown "$out/main_job_times_seeds_$seeds.md" > /dev/null
+  echo "wrote $out: main_table_seed{$(IFS=,; echo "$*")}, main_table_seeds_$seeds (+ plot), generalisation_seeds_$seeds,"\
+       "claims_seeds_$seeds, main_job_times_seeds_$seeds"
   exit 0
 fi
 
