@@ -11,8 +11,9 @@
 #   4. waits (bounded) until `sinfo` shows the node idle;
 #   5. runs `snakemake --profile profiles/slurm` on config/test.yaml (N_1 shortened to 8 iterations;
 #      target results/synth/eval_N2.csv: every kind of job -- synth, prepare, train_1, pseudolabel_2, train_2,
-#      eval_2 -- once; a longer chain only repeats them, at some 20 s of Slurm polling a job), overriding on the command line only what this node cannot give
-#      (no GPU, 2 CPUs, its partition), and checks with squeue that the jobs got the profile's resources;
+#      eval_2 -- once; a longer chain only repeats them, at some 20 s of Slurm polling a job), overriding on
+#      the command line only what this node cannot give (no GPU, 2 CPUs, its partition), and checks with
+#      squeue that the jobs got the profile's resources;
 #   6. runs the same target with profiles/default in a second folder, at the same time as step 5 (the Slurm
 #      run waits on sbatch and squeue most of its time);
 #   7. compares checkpoints and the eval CSV byte for byte (provenance line included), and the training
@@ -31,7 +32,7 @@ set -euo pipefail
 REPO=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 TARGET=results/synth/eval_N2.csv
 LAST_STAGE=${TARGET##*eval_N}
-LAST_STAGE=${LAST_STAGE%.csv}  # N_1..N_2
+LAST_STAGE=${LAST_STAGE%.csv}  # the chain's last stage: N_1 .. N_LAST_STAGE run
 CONFIG=$REPO/config/test.yaml
 PROFILE=$REPO/profiles/slurm
 PARTITION=debug
