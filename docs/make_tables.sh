@@ -81,20 +81,37 @@ ablation_seed_runs() {
   done
 }
 
-# The three-seed tables, claims and plot into $1; claim 4's parts whose ablations ran on all three seeds are
-# among the claims, beside their table ablations_three_seeds.
-three_seed_tables() {
-  local out=$1 seeds ablations claim4=(); mapfile -t seeds < <(seed_runs 0 1 2)
-  g2a paper main "${seeds[@]}" --markdown "$out/main_table_three_seeds.md" \
-    --plot "$out/miou_vs_height_three_seeds.png" > /dev/null
-  g2a paper generalisation "${seeds[@]}" --markdown "$out/generalisation_three_seeds.md" > /dev/null
-  mapfile -t ablations < <(ablation_seed_runs 0 1 2)
-  rm -f "$out/ablations_three_seeds.md"
+# The main table (+ plot), test sequence and claims over the seeds $3… into $1, each file named <kind>_$2
+# (e.g. main_table_three_seeds.md); claim 4's parts whose ablations ran on every one of those seeds are among
+# the claims, beside their table ablations_$2.
+seeds_tables() {
+  local out=$1 name=$2 seeds ablations claim4=(); shift 2; mapfile -t seeds < <(seed_runs "$@")
+  g2a paper main "${seeds[@]}" --markdown "$out/main_table_$name.md" --plot "$out/miou_vs_height_$name.png" > /dev/null
+  g2a paper generalisation "${seeds[@]}" --markdown "$out/generalisation_$name.md" > /dev/null
+  mapfile -t ablations < <(ablation_seed_runs "$@")
+  rm -f "$out/ablations_$name.md"
   if (( ${#ablations[@]} > 4 )); then   # an ablation beside Ground-only and Ours
-    g2a paper main "${ablations[@]}" --markdown "$out/ablations_three_seeds.md" > /dev/null
+    g2a paper main "${ablations[@]}" --markdown "$out/ablations_$name.md" > /dev/null
     claim4=("${ablations[@]/--run/--ablation}" --parts-from-config)
   fi
-  g2a paper claims "${seeds[@]}" "${claim4[@]}" --markdown "$out/claims_three_seeds.md" > /dev/null
+  g2a paper claims "${seeds[@]}" "${claim4[@]}" --markdown "$out/claims_$name.md" > /dev/null
+}
+
+# Each seed $2…'s main table (the methods that ran) into $1/main_table_seed<s>.md; the eval CSVs of its
+# main-table runs (and of the variants that ran) are appended to the caller's array `targets` (job times).
+seed_tables() {
+  local out=$1 seed replica method csv runs; shift
+  for seed in "$@"; do
+    replica=$([[ $seed == 0 ]] && echo "" || echo "seeds/$seed/")
+    mapfile -t runs < <(seed_runs "$seed")
+    g2a paper main "${runs[@]}" --markdown "$out/main_table_seed$seed.md" > /dev/null
+    for method in N1 N10 pseudo_labeling classmix oracle; do
+      targets+=("$(target "$R/${replica}eval_$method.csv")")
+    done
+    for csv in "$R"/variants/*/"${replica}"eval_N10.csv; do   # those that ran
+      if [[ -f $csv ]]; then targets+=("$(target "$csv")"); fi
+    done
+  done
 }
 
 # Claim 4's ablations finished so far (name=final eval CSV) on the seed $2 (default 0), beside that seed's
@@ -129,19 +146,9 @@ if [[ ${1:-default} == default ]]; then
   cp "$R/report/miou_table.md" "$R/report/miou_vs_height.png" "$out/"   # `make run`'s table and plot
   # the paper target's one-seed tables and figures (snakemake results/synth/paper/<file>)
   cp "$R"/paper/{per_class.md,progression.md,progression.png,pseudolabel_quality.md,qualitative.png} "$out/"
-  three_seed_tables "$out"
+  seeds_tables "$out" three_seeds 0 1 2
   ablation_tables "$out"
-  for seed in 0 1 2; do
-    replica=$([[ $seed == 0 ]] && echo "" || echo "seeds/$seed/")
-    mapfile -t runs < <(seed_runs "$seed")
-    g2a paper main "${runs[@]}" --markdown "$out/main_table_seed$seed.md" > /dev/null
-    for method in N1 N10 pseudo_labeling classmix oracle; do
-      targets+=("$(target "$R/${replica}eval_$method.csv")")
-    done
-    for csv in "$R"/variants/*/"${replica}"eval_N10.csv; do   # those that ran
-      if [[ -f $csv ]]; then targets+=("$(target "$csv")"); fi
-    done
-  done
+  seed_tables "$out" 0 1 2
   targets+=(results/synth/paper/{per_class.md,progression.md,pseudolabel_quality.md,qualitative.png})
   python benchmarks/job_times.py "${targets[@]}" --results-in "$RUNS" --markdown "$out/job_times.md" > /dev/null
   python benchmarks/job_times.py results/synth/eval_N10.csv results/synth/report/miou_table.md \
@@ -186,16 +193,8 @@ if [[ $1 == main_seeds ]]; then
   (( $# > 0 )) || { echo "main_seeds needs the seeds, e.g. bash docs/make_tables.sh main_seeds docs/default/xeon 0 1" >&2; exit 2; }
   mkdir -p "$out"
   seeds=$(IFS=_; echo "$*") targets=()
-  for seed in "$@"; do
-    replica=$([[ $seed == 0 ]] && echo "" || echo "seeds/$seed/")
-    mapfile -t runs < <(seed_runs "$seed")
-    g2a paper main "${runs[@]}" --markdown "$out/main_table_seed$seed.md" > /dev/null
-    for method in N1 N10 pseudo_labeling classmix oracle; do targets+=("results/synth/${replica}eval_$method.csv"); done
-  done
-  mapfile -t runs < <(seed_runs "$@")   # each method over the seeds it ran with
-  g2a paper main "${runs[@]}" --markdown "$out/main_table_seeds_$seeds.md" --plot "$out/miou_vs_height_seeds_$seeds.png" > /dev/null
-  g2a paper generalisation "${runs[@]}" --markdown "$out/generalisation_seeds_$seeds.md" > /dev/null
-  g2a paper claims "${runs[@]}" --markdown "$out/claims_seeds_$seeds.md" > /dev/null
+  seed_tables "$out" "$@"
+  seeds_tables "$out" "seeds_$seeds" "$@"
   python benchmarks/job_times.py "${targets[@]}" --results-in "$RUNS" --markdown "$out/main_job_times_seeds_$seeds.md" > /dev/null
   echo "wrote $out: main_table_seed{$(IFS=,; echo "$*")}, main_table_seeds_$seeds (+ plot), generalisation_seeds_$seeds,"\
        "claims_seeds_$seeds, main_job_times_seeds_$seeds"
@@ -269,7 +268,7 @@ cp "$R/report/miou_table.md" "$R/report/miou_vs_height.png" "$out/"   # `make ru
 mapfile -t seed0 < <(seed_runs 0)
 g2a paper main "${seed0[@]}" --markdown "$out/main_table_seed0.md" > /dev/null
 g2a paper generalisation "${seed0[@]}" --markdown "$out/generalisation_seed0.md" > /dev/null
-three_seed_tables "$out"
+seeds_tables "$out" three_seeds 0 1 2
 python benchmarks/job_times.py results/synth/paper/main_table.csv --results-in "$RUNS" \
   --markdown "$out/one_seed_job_times.md" -- --configfile config/one_seed.yaml > /dev/null
 echo "wrote $out: miou_table, miou_vs_height, main_table_seed0, generalisation_seed0, main_table_three_seeds (+ plot),"\
