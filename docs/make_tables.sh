@@ -67,6 +67,19 @@ shard_quality() {
   for shard in "${1%/}"/shards/X*_by_N*.h5; do shards+=(--shard "$shard"); done
   g2a eval-shards --dataset synth "${shards[@]}" --out "${1%/}/pseudolabel_quality.csv" --markdown "$2" > /dev/null
 }
+# The config overlays that add a run config.yaml lacks (an ablation or variant): job_times' dry run needs them
+# to plan its jobs. `overlay_args NAME…` prints `-- --configfile FILE …` for those of NAME… that have one.
+OVERLAYS=(stages_600=config/long_stages.yaml ema_teacher=config/variant_ema.yaml
+          confident=config/variant_confident.yaml)
+overlay_args() {
+  local name entry files=()
+  for name in "$@"; do
+    for entry in "${OVERLAYS[@]}"; do
+      if [[ ${entry%%=*} == "$name" && ! " ${files[*]} " =~ " ${entry#*=} " ]]; then files+=("${entry#*=}"); fi
+    done
+  done
+  if (( ${#files[@]} )); then printf -- '--\n'; printf -- '--configfile\n%s\n' "${files[@]}"; fi
+}
 # Claim 4's ablations, each NAME=its final eval CSV (an interval-K chain ends at the top height's stage).
 ABLATIONS=(stages_600=eval_N10 interval_2=eval_N5 interval_3=eval_N4 no_mixview=eval_N10
            no_nearest_neighbour=eval_N10 mixview_public=eval_N10 scratch=eval_N10
@@ -98,7 +111,8 @@ seeds_tables() {
 }
 
 # Each seed $2…'s main table (the methods that ran) into $1/main_table_seed<s>.md; the eval CSVs of its
-# main-table runs (and of the variants that ran) are appended to the caller's array `targets` (job times).
+# main-table runs (and of the variants that ran) are appended to the caller's array `targets`, those variants'
+# names to its array `variants` (job times, with their overlays: overlay_args).
 seed_tables() {
   local out=$1 seed replica method csv runs; shift
   for seed in "$@"; do
@@ -109,7 +123,7 @@ seed_tables() {
       targets+=("$(target "$R/${replica}eval_$method.csv")")
     done
     for csv in "$R"/variants/*/"${replica}"eval_N10.csv; do   # those that ran
-      if [[ -f $csv ]]; then targets+=("$(target "$csv")"); fi
+      if [[ -f $csv ]]; then csv=${csv#"$R"/variants/} && targets+=("results/synth/variants/$csv") variants+=("${csv%%/*}"); fi
     done
   done
 }
@@ -119,13 +133,11 @@ seed_tables() {
 # seed's claims, every method's that ran and claim 4's) and ablation_job_times (seed 0) or
 # ablation_job_times_seed<s>.
 ablation_tables() {
-  local out=$1 seed=${2:-0} ablations targets=() overlay=() run
+  local out=$1 seed=${2:-0} ablations targets=() names=() overlay run
   mapfile -t ablations < <(ablation_seed_runs "$seed")
   for run in "${ablations[@]}"; do
     [[ $run == --run ]] && continue
-    targets+=("$(target "${run#*=}")")
-    # config/long_stages.yaml adds stages_600 to the ablations and changes nothing else
-    if [[ $run == stages_600=* ]]; then overlay=(-- --configfile config/long_stages.yaml); fi
+    targets+=("$(target "${run#*=}")") names+=("${run%%=*}")
   done
   # Claim 4 compares each ablation with the same seed's Ours: the seed's claims, beside the ablation table (which
   # part of claim 4 each ablation is, from config.yaml's `ablations:`, as the paper target's claims rule has it).
@@ -136,6 +148,7 @@ ablation_tables() {
   g2a paper claims "${methods[@]}" "${ablations[@]/--run/--ablation}" --parts-from-config \
     --markdown "$out/claims_seed$seed.md" > /dev/null
   local times=ablation_job_times; (( seed == 0 )) || times+=_seed$seed
+  mapfile -t overlay < <(overlay_args "${names[@]}")
   python benchmarks/job_times.py "${targets[@]}" --results-in "$RUNS" --markdown "$out/$times.md" \
     "${overlay[@]}" > /dev/null
 }
@@ -148,9 +161,12 @@ if [[ ${1:-default} == default ]]; then
   cp "$R"/paper/{per_class.md,progression.md,progression.png,pseudolabel_quality.md,qualitative.png} "$out/"
   seeds_tables "$out" three_seeds 0 1 2
   ablation_tables "$out"
+  variants=()
   seed_tables "$out" 0 1 2
   targets+=(results/synth/paper/{per_class.md,progression.md,pseudolabel_quality.md,qualitative.png})
-  python benchmarks/job_times.py "${targets[@]}" --results-in "$RUNS" --markdown "$out/job_times.md" > /dev/null
+  mapfile -t overlay < <(overlay_args "${variants[@]}")
+  python benchmarks/job_times.py "${targets[@]}" --results-in "$RUNS" --markdown "$out/job_times.md" \
+    "${overlay[@]}" > /dev/null
   python benchmarks/job_times.py results/synth/eval_N10.csv results/synth/report/miou_table.md \
     --results-in "$RUNS" --markdown "$out/make_run_job_times.md" > /dev/null
   echo "wrote $out: miou_table, miou_vs_height, per_class, progression (+ plot), pseudolabel_quality, qualitative,"\
@@ -192,10 +208,12 @@ if [[ $1 == main_seeds ]]; then
   out=${2:?"main_seeds needs: OUT SEED [SEED ...]"} && shift 2
   (( $# > 0 )) || { echo "main_seeds needs the seeds, e.g. bash docs/make_tables.sh main_seeds docs/default/xeon 0 1" >&2; exit 2; }
   mkdir -p "$out"
-  seeds=$(IFS=_; echo "$*") targets=()
+  seeds=$(IFS=_; echo "$*") targets=() variants=()
   seed_tables "$out" "$@"
   seeds_tables "$out" "seeds_$seeds" "$@"
-  python benchmarks/job_times.py "${targets[@]}" --results-in "$RUNS" --markdown "$out/main_job_times_seeds_$seeds.md" > /dev/null
+  mapfile -t overlay < <(overlay_args "${variants[@]}")
+  python benchmarks/job_times.py "${targets[@]}" --results-in "$RUNS" --markdown "$out/main_job_times_seeds_$seeds.md" \
+    "${overlay[@]}" > /dev/null
   echo "wrote $out: main_table_seed{$(IFS=,; echo "$*")}, main_table_seeds_$seeds (+ plot), generalisation_seeds_$seeds,"\
        "claims_seeds_$seeds, main_job_times_seeds_$seeds"
   exit 0
