@@ -24,9 +24,11 @@ run: env
 		--report results/synth/report.html
 	@echo "report: results/synth/report.html; plot: results/synth/report/miou_vs_height.png"
 
+# One pytest worker a core, each test module on one worker (its module fixtures built once): on 2 cores the
+# workflow tests' jobs (mostly imports) and the Slurm test's polling leave a second worker room.
 test: env
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest --numprocesses auto --dist loadscope
 
 lint: env
 	$(BIN)/ruff check .

@@ -6,15 +6,17 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import torch
 
 from g2a.data.palette import colorize
 from g2a.data.store import read_frame_store
 from g2a.io import atomic_path
 from g2a.paper import Row, Runs, read_scores
+
+if TYPE_CHECKING:  # torch only where a figure runs a model: the plots' jobs start without it
+    import torch
 
 
 def _pyplot() -> Any:
@@ -93,6 +95,8 @@ def qualitative_figure(models: Mapping[str, Path], stores: Sequence[tuple[str, P
                        ignore_index: int, out: Path, frames_per_store: int = 1,
                        device: torch.device | None = None) -> Path:
     """Paper Fig. 6/7: a row per frame (image, ground truth, each model's prediction), in the palette's colours."""
+    import torch
+
     from g2a.inference import model_from_checkpoint, predict_batches
 
     device = device or torch.device("cpu")

@@ -37,7 +37,7 @@ def finished_run(tiny_chain: Path) -> Path:
     return tiny_chain
 
 
-def test_chain_runs_from_nothing_and_records_provenance(finished_run: Path) -> None:
+def test_chain_runs_from_nothing_and_records_provenance(finished_run: Path, tmp_path: Path) -> None:
     lines = (finished_run / TARGET).read_text().splitlines()
     assert lines[0].startswith("# g2a provenance:")
     sequences = [line.split(",")[1] for line in lines[2:]]
@@ -46,7 +46,8 @@ def test_chain_runs_from_nothing_and_records_provenance(finished_run: Path) -> N
         assert (finished_run / f"results/synth/ours/N{i}.pt").is_file()
         assert (finished_run / f"results/synth/benchmarks/ours/train_{i}.tsv").is_file()
     assert not list((finished_run / "results/synth/.state").rglob("*.state")), "states are removed when done"
-    assert planned_jobs(finished_run, TARGET) == {}, "a finished chain plans nothing"
+    # a dry run writes Snakemake's log and the effective config: on a copy, as other workers may be copying it
+    assert planned_jobs(copy_run(finished_run, tmp_path), TARGET) == {}, "a finished chain plans nothing"
     frozen = finished_run / "results/.config"  # the effective config and the snapshot the jobs read
     assert sorted(p.read_text() for p in frozen.glob("*.yaml")) == [(frozen / "effective.yaml").read_text()] * 2
 
