@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from g2a.errors import ConfigError, DataError
 from g2a.metrics import rai
 from g2a.report import read_eval_csv
 
@@ -64,7 +65,9 @@ def read_scores(csvs: Sequence[Path]) -> Scores:
     first = per_seed[0]
     for path, other in zip(csvs[1:], per_seed[1:], strict=True):
         if set(other) != set(first):
-            raise ValueError(f"{path} evaluates {sorted(other)}, but {csvs[0]} evaluates {sorted(first)}")
+            raise DataError(f"evaluates {sorted(other)}, but {csvs[0]} (another seed of the same run) evaluates "
+                            f"{sorted(first)}", path=path,
+                            fix="rerun the eval of every seed on the same sequences (the same config)")
     sequences = tuple(sorted(first, key=lambda s: (math.isnan(first[s][0]), first[s][0], s)))
     miou = np.array([[seed[s][1] for s in sequences] for seed in per_seed])
     return Scores(sequences, tuple(first[s][0] for s in sequences), miou)
@@ -79,6 +82,14 @@ def _safe_rai(value: float, reference: float) -> float:
     return rai(value, reference) if reference > 0 else float("nan")
 
 
+def reference_scores(scores: Mapping[str, Scores], reference: str) -> Scores:
+    """The scores of the RAI's baseline `reference`, which must be one of the runs."""
+    if reference not in scores:
+        raise ConfigError(f"the RAI's reference {reference!r} is not among the runs ({', '.join(scores)})",
+                          fix=f"pass --reference NAME with one of them, or add --run {reference}=CSV")
+    return scores[reference]
+
+
 def main_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list[Row]:
     """Paper Tables 3/4: mIoU per flight height, mean and std over heights, RAI of the mean and at the top."""
     return main_table_of(read_runs(runs), reference)
@@ -86,7 +97,7 @@ def main_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list[Row
 
 def main_table_of(scores: Mapping[str, Scores], reference: str = "Ground-only") -> list[Row]:
     """The main table of scores already read (see `main_table`)."""
-    ref_flight = scores[reference].height_means()
+    ref_flight = reference_scores(scores, reference).height_means()
     table = []
     for name, s in scores.items():
         per_height = s.height_means()
@@ -106,9 +117,10 @@ def main_table_of(scores: Mapping[str, Scores], reference: str = "Ground-only") 
 def generalisation_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list[Row]:
     """Paper Table 5: every method on the test sequence (another area, random heights), with RAI."""
     scores = read_runs(runs)
-    ref = scores[reference]
+    ref = reference_scores(scores, reference)
     if not ref.test:
-        raise ValueError("the data set has no test sequence (datasets.<name>.test in the config)")
+        raise DataError(f"{reference}'s eval CSVs have no test sequence, which the generalisation table needs",
+                        fix="give the data set one (datasets.<name>.test in the config) and rerun its eval")
     ref_test = ref.mean_over(ref.test).mean()
     table = []
     for name, s in scores.items():
@@ -160,7 +172,7 @@ def progression_table(stages: Mapping[int, Path]) -> list[Row]:
 def ablation_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list[Row]:
     """Paper Fig. 10: mean mIoU over the flight heights and on the test sequence of each variant."""
     scores = read_runs(runs)
-    ref = scores[reference]
+    ref = reference_scores(scores, reference)
     ref_mean = ref.mean_over(ref.flight).mean()
     table = []
     for name, s in scores.items():

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 from fixtures import fixture_config
 
+from g2a.cli import main
 from g2a.config import dataset_spec
-from g2a.errors import ConfigError
+from g2a.errors import ConfigError, DataError
 from g2a.paper import (
     Runs,
     ablation_table,
@@ -77,8 +78,17 @@ def test_report_summary_uses_the_same_rai_of_the_means(tmp_path: Path) -> None:
 def test_seeds_must_evaluate_the_same_sequences(tmp_path: Path) -> None:
     a = write_eval(tmp_path / "a.csv", {2: 0.5, 3: 0.4})
     b = write_eval(tmp_path / "b.csv", {2: 0.5})
-    with pytest.raises(ValueError, match="b.csv evaluates"):
+    with pytest.raises(DataError, match="b.csv: evaluates"):
         main_table([Runs("Ground-only", (a, b))])
+
+
+def test_a_reference_missing_from_the_runs_is_a_clear_error(tmp_path: Path, capsys) -> None:
+    ours = write_eval(tmp_path / "ours.csv", {2: 0.5, 3: 0.4}, test=0.3)
+    for kind in ("main", "generalisation", "ablations"):
+        assert main(["paper", kind, "--run", f"Ours={ours}", "--csv", str(tmp_path / f"{kind}.csv")]) == 2
+        err = capsys.readouterr().err
+        assert "reference 'Ground-only' is not among the runs (Ours)" in err and "--reference NAME" in err, err
+        assert not (tmp_path / f"{kind}.csv").exists()
 
 
 def test_generalisation_uses_the_test_sequence_only(tmp_path: Path) -> None:
@@ -87,7 +97,7 @@ def test_generalisation_uses_the_test_sequence_only(tmp_path: Path) -> None:
     table = generalisation_table([Runs("Ground-only", (go,)), Runs("Ours", (ours,))])
     assert table[1]["test_miou"] == pytest.approx(0.3)
     assert table[1]["rai"] == pytest.approx(0.5)
-    with pytest.raises(ValueError, match="no test sequence"):
+    with pytest.raises(DataError, match="no test sequence"):
         generalisation_table([Runs("Ground-only", (write_eval(tmp_path / "x.csv", {2: 0.5}),))])
 
 
