@@ -119,7 +119,8 @@ def generalisation_table(runs: Sequence[Runs], reference: str = "Ground-only") -
     scores = read_runs(runs)
     ref = reference_scores(scores, reference)
     if not ref.test:
-        raise DataError(f"{reference}'s eval CSVs have no test sequence, which the generalisation table needs",
+        raise DataError(f"no test sequence in {reference}'s eval CSV, which the generalisation table needs",
+                        path=next(r.csvs[0] for r in runs if r.name == reference),
                         fix="give the data set one (datasets.<name>.test in the config) and rerun its eval")
     ref_test = ref.mean_over(ref.test).mean()
     table = []

@@ -97,7 +97,7 @@ def test_generalisation_uses_the_test_sequence_only(tmp_path: Path) -> None:
     table = generalisation_table([Runs("Ground-only", (go,)), Runs("Ours", (ours,))])
     assert table[1]["test_miou"] == pytest.approx(0.3)
     assert table[1]["rai"] == pytest.approx(0.5)
-    with pytest.raises(DataError, match="no test sequence"):
+    with pytest.raises(DataError, match="x.csv: no test sequence"):
         generalisation_table([Runs("Ground-only", (write_eval(tmp_path / "x.csv", {2: 0.5}),))])
 
 
