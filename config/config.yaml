@@ -100,6 +100,8 @@ train:                    # every stage N_i (Algorithm 1); override one stage un
   poly_power: 0.9
   color_jitter: [0.5, 0.5, 0.5]
   hflip: true
+  scale: [1.0, 1.0]       # labelled samples resized by a factor in [low, high], cropped/padded back: off at [1, 1]
+                          # (the paper's code); config/variant_zoom_out.yaml, a row beyond the paper, zooms out
   unlabelled_loss: mixview   # mixview (paper eq.), mixview_public (public code's variant), classmix, none
   mixview_teacher: online    # who labels x_i for MixView: online (N_i itself, the paper) or ema (an EMA of N_i)
   init: warm              # warm: N_i starts from N_{i-1} (CPU default); scratch: the paper (config/paper.yaml)

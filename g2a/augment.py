@@ -1,4 +1,4 @@
-"""Training-time augmentation on batches of tensors: colour jitter, horizontal flip, normalisation."""
+"""Training-time augmentation on batches of tensors: colour jitter, horizontal flip, random scale, normalisation."""
 
 from __future__ import annotations
 
@@ -59,6 +59,42 @@ def random_hflip(
     if labels is not None:
         labels = torch.where(flip.view(-1, 1, 1), labels.flip(-1), labels)
     return images, labels
+
+
+def random_scale(images: torch.Tensor, labels: torch.Tensor, scale: tuple[float, float], ignore_index: int,
+                 generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+    """Resize each sample by a factor uniform in `scale`, then crop (above 1) or pad (below 1) it back to its size.
+
+    The crop or the paste sits at a random offset; padding is the ImageNet mean colour (0 once normalised) and
+    `ignore_index`, so it adds no labelled pixels. Below 1 objects appear smaller, as seen from higher up.
+    `scale` (1, 1) returns the batch unchanged and draws nothing from `generator`.
+    """
+    low, high = scale
+    if low == high == 1.0:
+        return images, labels
+    batch, channels, height, width = images.shape
+    factors = low + (high - low) * torch.rand(batch, generator=generator)
+    offsets = torch.rand(batch, 2, generator=generator)
+    mean = images.new_tensor(IMAGENET_MEAN).view(3, 1, 1)
+    out_images = mean.expand(batch, channels, height, width).clone()
+    out_labels = labels.new_full(labels.shape, ignore_index)
+    for k in range(batch):
+        size = (max(1, round(height * float(factors[k]))), max(1, round(width * float(factors[k]))))
+        image = torch.nn.functional.interpolate(images[k:k + 1], size=size, mode="bilinear", align_corners=False,
+                                                antialias=size[0] < height)[0]
+        label = torch.nn.functional.interpolate(labels[k:k + 1, None].float(), size=size, mode="nearest")[0, 0]
+        (src_y, dst_y, rows), (src_x, dst_x, cols) = (
+            _window(size[0], height, float(offsets[k, 0])), _window(size[1], width, float(offsets[k, 1])))
+        out_images[k, :, dst_y:dst_y + rows, dst_x:dst_x + cols] = image[:, src_y:src_y + rows, src_x:src_x + cols]
+        out_labels[k, dst_y:dst_y + rows, dst_x:dst_x + cols] = label[src_y:src_y + rows, src_x:src_x + cols].long()
+    return out_images, out_labels
+
+
+def _window(resized: int, frame: int, offset: float) -> tuple[int, int, int]:
+    """(start in the resized sample, start in the frame, length) of the part of a resized side that is kept."""
+    if resized >= frame:
+        return int(offset * (resized - frame + 1)), 0, frame
+    return 0, int(offset * (frame - resized + 1)), resized
 
 
 def gaussian_blur(images: torch.Tensor, generator: torch.Generator, probability: float = 0.5,

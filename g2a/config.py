@@ -64,9 +64,26 @@ def check_config(config: dict[str, Any], source: str | Path = "config") -> None:
                 f"(known: {', '.join(sorted(datasets))})", path=source,
                 fix="add the data set under `datasets:` or remove it from default_datasets",
             )
+    for key, train in train_sections(config):
+        scale = train.get("scale")
+        if scale is not None and scale[0] > scale[1]:
+            raise ConfigError(f"invalid config key {key}.scale: {scale} has its low end above its high end",
+                              path=source, fix="use [low, high] with low <= high, e.g. [0.5, 1.0]; [1.0, 1.0] is off")
     encoder = (config.get("model") or {}).get("encoder")
     if encoder is not None:
         check_encoder(encoder, source)
+
+
+def train_sections(config: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    """(key, mapping) of every train-shaped part of the config: train, stages.<i>, baselines.train, and the
+    train overrides of each variant and ablation."""
+    sections = [("train", config.get("train") or {})]
+    sections += [(f"stages.{i}", entry or {}) for i, entry in (config.get("stages") or {}).items()]
+    sections.append(("baselines.train", (config.get("baselines") or {}).get("train") or {}))
+    for group in ("variants", "ablations"):
+        sections += [(f"{group}.{name}.train", (entry or {}).get("train") or {})
+                     for name, entry in (config.get(group) or {}).items()]
+    return sections
 
 
 def check_encoder(encoder: str, source: str | Path = "config") -> None:

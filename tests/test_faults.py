@@ -298,6 +298,8 @@ BAD_CONFIGS = {  # name: (top-level changes, key the error must name, target)
     "interval past the last height": ({"ablations": {"skip": {"interval": 4}}}, "ablations.skip.interval",
                                       "results/synth/ablations/skip/eval_N2.csv"),
     "negative lr": ({"train": {**base_config()["train"], "lr": -0.01}}, "lr", None),
+    "reversed scale range": ({"variants": {"zoom": {"train": {"scale": [1.0, 0.5]}}}}, "variants.zoom.train.scale",
+                             None),
     "misspelt threads kind": ({"threads": {"trian": 1}}, "trian", None),
     "unknown default data set": ({"default_datasets": ["nosuch"]}, "default_datasets", None),
     "data set folder missing": ({"default_datasets": ["airsim"]}, "data/airsim not found", None),

@@ -38,6 +38,9 @@ class StageSettings:
     poly_power: float = 0.9
     color_jitter: tuple[float, float, float] = (0.5, 0.5, 0.5)
     hflip: bool = True
+    # labelled samples resized by a factor uniform in [low, high], cropped or padded back (beyond the paper);
+    # (1, 1): off, as in the paper's code
+    scale: tuple[float, float] = (1.0, 1.0)
     unlabelled_loss: str = "mixview"  # mixview (paper eq.), mixview_public (public code), classmix, none
     init: str = "scratch"  # scratch (paper) or warm (start from N_{i-1})
     # who predicts MixView's ỹ_i: the model being trained (online, the paper) or an EMA of it (mean teacher)
@@ -66,6 +69,9 @@ class StageSettings:
         for key in ("iterations", "batch_labelled", "checkpoint_every", "processes"):
             if getattr(self, key) < 1:
                 raise ConfigError(f"train.{key} must be at least 1 (got {getattr(self, key)})")
+        if not 0 < self.scale[0] <= self.scale[1]:
+            raise ConfigError(f"train.scale is {list(self.scale)}", fix="use [low, high] with 0 < low <= high, "
+                              "e.g. [0.5, 1.0] (zoom out up to half size) or [1.0, 1.0] (off)")
         if self.lr <= 0:
             raise ConfigError(f"train.lr must be positive (got {self.lr})")
         if self.unlabelled_loss != "none" and self.batch_unlabelled < 1:
@@ -107,8 +113,9 @@ def _build(cls: type, values: dict[str, Any], where: str) -> Any:
         raise ConfigError(f"unknown key(s) {', '.join(f'{where}.{k}' for k in unknown)}",
                           fix=f"known keys: {', '.join(sorted(names))}")
     values = dict(values)
-    if "color_jitter" in values:
-        values["color_jitter"] = tuple(float(v) for v in values["color_jitter"])
+    for key in ("color_jitter", "scale"):
+        if key in values:
+            values[key] = tuple(float(v) for v in values[key])
     return cls(**values)
 
 

@@ -27,7 +27,7 @@ from torch import nn
 from torch.nn.parallel import DistributedDataParallel
 from tqdm import tqdm
 
-from g2a.augment import color_jitter, gaussian_blur, normalize, random_hflip, to_float
+from g2a.augment import color_jitter, gaussian_blur, normalize, random_hflip, random_scale, to_float
 from g2a.device import Precision, hardware, resolve_precision
 from g2a.distributed import (
     World,
@@ -271,7 +271,9 @@ def _labelled_batch(run: _Run, data: StageData, settings: StageSettings,
     index = _share(run.labelled_sampler.next(settings.batch_labelled), run.world)
     images = to_float(_to_device(data.labelled.images[index], device))
     labels = _to_device(data.labelled.labels[index], device).long()
-    return _augment(images, labels, settings, run.generator)
+    images, labels = _augment(images, labels, settings, run.generator)
+    assert labels is not None
+    return random_scale(images, labels, settings.scale, data.ignore_index, run.generator)
 
 
 def _unlabelled_batch(run: _Run, data: StageData, settings: StageSettings, device: torch.device) -> torch.Tensor:
