@@ -81,8 +81,9 @@ MODEL = ModelSettings(encoder="tu-mobilenetv3_small_100")
 
 
 @pytest.mark.parametrize("loss", [{"unlabelled_loss": "mixview"}, {"unlabelled_loss": "classmix"},
-                                  {"unlabelled_loss": "mixview", "mixview_teacher": "ema"}],
-                         ids=["mixview", "classmix", "mixview-ema"])
+                                  {"unlabelled_loss": "mixview", "mixview_teacher": "ema"},
+                                  {"unlabelled_loss": "mixview", "scale": (0.5, 1.0)}],
+                         ids=["mixview", "classmix", "mixview-ema", "mixview-scale"])
 def test_resumed_stage_equals_uninterrupted_bitwise(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                                      loss: dict[str, str]) -> None:
     torch.set_num_threads(1)
@@ -173,3 +174,12 @@ def test_supervised_only_stage_learns_a_fixed_batch(tmp_path: Path) -> None:
     rows = [line.split(",") for line in job.curve.read_text().splitlines()[1:]]
     first, last = float(rows[0][1]), float(rows[-1][1])
     assert last < 0.8 * first, (first, last)
+
+
+def test_scale_changes_what_a_stage_trains_on(tmp_path: Path) -> None:
+    """train.scale is not a dead option: the same stage with shrunk labelled samples ends at other weights."""
+    torch.set_num_threads(1)
+    plain = train_stage(_data(), StageSettings(**SETTINGS), MODEL, _job(tmp_path, "plain"), CPU)
+    scaled = train_stage(_data(), StageSettings(**SETTINGS, scale=(0.5, 0.5)), MODEL, _job(tmp_path, "scaled"), CPU)
+    (plain_state, _), (scaled_state, _) = load_checkpoint(plain), load_checkpoint(scaled)
+    assert any(not torch.equal(plain_state[key], scaled_state[key]) for key in plain_state)
