@@ -82,3 +82,12 @@ def test_job_times_estimates_a_missing_job_from_the_same_job_measured_elsewhere(
                          "estimated from the same jobs measured here, 0.12 h (450 s), in all 0.14 h "
                          "(left out, with nothing like them measured: 1 jobs)")
     assert job_times.time_table(planned, tmp_path)[0].endswith("| total min |")  # without it, as before
+
+
+def test_stage_losses_mean_of_a_curve_column(tmp_path: Path) -> None:
+    stage_losses = load("stage_losses")
+    curve = tmp_path / "N2.curve.csv"
+    curve.write_text("# g2a provenance: {}\niteration,loss,loss_supervised\n10,0.5,0.2\n20,0.9,0.4\n30,0.4,0.3\n")
+    assert stage_losses.largest_loss(curve) == (0.9, 20)
+    assert abs(stage_losses.mean_of(curve, "loss_supervised") - 0.3) < 1e-12
+    assert set(stage_losses.stage_curves(tmp_path)) == {2}
