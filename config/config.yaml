@@ -118,6 +118,8 @@ stages:                   # per-stage overrides of `train`, keyed by i
 pseudolabel:
   batch_size: 32
   confidence: null        # e.g. 0.9: pixels below become ignore (beyond the paper; off by default)
+  scales: [1.0]           # label with the softmax averaged over the frame rescaled by each factor, and
+  hflip: false            # over its mirror image (test-time augmentation beyond the paper; off: [1.0], false)
   amp: null               # bf16 or fp16: autocast on CUDA (ignored on the CPU)
 
 eval:

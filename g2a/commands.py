@@ -186,6 +186,11 @@ def _train(args: argparse.Namespace, config: dict, settings: StageSettings, mode
 
 
 # --- pseudolabel ---------------------------------------------------------------------------------------
+def _threshold(text: str) -> float | str:
+    """--confidence's value: a number, or 'none' (no threshold, whatever the config says)."""
+    return "none" if text.lower() == "none" else float(text)
+
+
 def register_pseudolabel(sub: argparse._SubParsersAction, add_config: AddConfig) -> None:
     p = sub.add_parser("pseudolabel", help="label frame stores with a checkpoint (X_i = N_{i-1}(U_i))")
     add_config(p)
@@ -194,8 +199,14 @@ def register_pseudolabel(sub: argparse._SubParsersAction, add_config: AddConfig)
     p.add_argument("--height", type=float, action="append", required=True,
                    help="height of those frames in metres (one per --frames)")
     p.add_argument("--out", action="append", required=True, help="label shard to write (one per --frames)")
-    p.add_argument("--confidence", type=float,
-                   help="pixels whose top softmax score is below this become ignore (default: pseudolabel.confidence)")
+    p.add_argument("--confidence", type=_threshold,
+                   help="pixels whose top softmax score is below this become ignore; 'none': no threshold "
+                        "(default: pseudolabel.confidence)")
+    p.add_argument("--scales", type=float, nargs="+", metavar="FACTOR",
+                   help="label with the softmax averaged over the frame rescaled by each factor "
+                        "(default: pseudolabel.scales, [1.0])")
+    p.add_argument("--hflip", action=argparse.BooleanOptionalAction, default=None,
+                   help="also average over the mirrored frame (default: pseudolabel.hflip, off)")
     _add_runtime(p)
     p.set_defaults(func=run_pseudolabel)
 
@@ -210,11 +221,14 @@ def run_pseudolabel(args: argparse.Namespace) -> int:
     config = load_config(args.config)
     options = config.get("pseudolabel", {})
     confidence = args.confidence if args.confidence is not None else options.get("confidence")
+    confidence = None if confidence == "none" else confidence
+    scales = args.scales if args.scales is not None else options.get("scales", [1.0])
+    hflip = args.hflip if args.hflip is not None else bool(options.get("hflip", False))
     device = _runtime(args, config)
     for frames, height, out in zip(args.frames, args.height, args.out, strict=True):
         written = pseudolabel(Path(args.checkpoint), Path(frames), Path(out), height=height, device=device,
                               batch_size=options.get("batch_size", 32), confidence=confidence,
-                              amp=options.get("amp"), progress=not args.no_progress)
+                              amp=options.get("amp"), scales=scales, hflip=hflip, progress=not args.no_progress)
         print(f"wrote {written}")
     return 0
 

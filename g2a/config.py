@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 import json
 import os
+import re
 from pathlib import Path
 from typing import Any
 
@@ -64,11 +65,7 @@ def check_config(config: dict[str, Any], source: str | Path = "config") -> None:
                 f"(known: {', '.join(sorted(datasets))})", path=source,
                 fix="add the data set under `datasets:` or remove it from default_datasets",
             )
-    for key, train in train_sections(config):
-        scale = train.get("scale")
-        if scale is not None and scale[0] > scale[1]:
-            raise ConfigError(f"invalid config key {key}.scale: {scale} has its low end above its high end",
-                              path=source, fix="use [low, high] with low <= high, e.g. [0.5, 1.0]; [1.0, 1.0] is off")
+    check_train_sections(config, source)
     encoder = (config.get("model") or {}).get("encoder")
     if encoder is not None:
         check_encoder(encoder, source)
@@ -84,6 +81,35 @@ def train_sections(config: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
         sections += [(f"{group}.{name}.train", (entry or {}).get("train") or {})
                      for name, entry in (config.get(group) or {}).items()]
     return sections
+
+
+def check_train_sections(config: dict[str, Any], source: str | Path = "config") -> None:
+    """Build the StageSettings of every train-shaped section as a job would (`effective_train_sections`), so
+    that each settings check (g2a.train.settings) runs before any job and its error names the section's key."""
+    from g2a.train.settings import stage_settings
+
+    for key, settings in effective_train_sections(config):
+        try:
+            stage_settings(settings)
+        except ConfigError as error:
+            message = re.sub(r"\btrain\.", f"{key}.", error.message)
+            raise ConfigError(f"invalid config: {message}", path=source, fix=error.fix) from None
+
+
+def effective_train_sections(config: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    """(key, the settings a job of it trains with) for each section of `train_sections`: `train` and a variant's
+    or ablation's `train` as stage 2, `stages.<i>` as stage i, `baselines.train` as each baseline."""
+    from g2a.workflow import BASELINES, baseline_settings_dict, stage_settings_dict
+
+    effective = []
+    for key, section in train_sections(config):
+        if key.startswith("stages."):
+            effective.append((key, stage_settings_dict(config, int(key.split(".")[1]))))
+        elif key == "baselines.train":
+            effective += [(key, baseline_settings_dict(config, method)) for method in BASELINES]
+        else:
+            effective.append((key, {**stage_settings_dict(config, 2), **section}))
+    return effective
 
 
 def check_encoder(encoder: str, source: str | Path = "config") -> None:

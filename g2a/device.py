@@ -13,6 +13,7 @@ import numpy as np
 import torch
 
 from g2a.errors import ConfigError
+from g2a.train.settings import AMP_MODES
 
 log = logging.getLogger(__name__)
 
@@ -96,7 +97,6 @@ def seed_everything(seed: int) -> torch.Generator:
     return generator
 
 
-AMP_MODES = ("bf16", "fp16")
 AMP_DTYPES = {"bf16": torch.bfloat16, "fp16": torch.float16}
 # device types where autocast is used; elsewhere the option is ignored (bf16 on a CPU without native bf16
 # is 6-10x slower than fp32, so the same config must not slow CPU runs down)

@@ -367,6 +367,17 @@ def train_launcher(settings: dict[str, Any]) -> str:
     return f"torchrun --standalone --nproc_per_node={processes} -m g2a.cli"
 
 
+def pseudolabel_args(options: dict[str, Any]) -> str:
+    """A chain's `pseudolabel:` options (confidence threshold, labelling views) as `g2a pseudolabel` options.
+
+    Every one is explicit, so that a chain's override wins over the config file the command also reads.
+    """
+    confidence = options.get("confidence")
+    scales = " ".join(str(float(scale)) for scale in options.get("scales", [1.0]))
+    hflip = "--hflip" if options.get("hflip") else "--no-hflip"
+    return f"--confidence {'none' if confidence is None else confidence} --scales {scales} {hflip}"
+
+
 def baseline_settings_dict(config: dict[str, Any], method: str, seed: int | None = None) -> dict[str, Any]:
     """`train:` with `baselines.train` and `baselines.<method>` on top; the method fixes the unlabelled loss."""
     baselines = config.get("baselines", {})

@@ -37,6 +37,7 @@ def test_one_seed_runs_every_method_once_and_keeps_the_rest_of_paper() -> None:
     ("variant_confident.yaml", "confident", {"pseudolabel": {"confidence": 0.9}}),
     ("variant_ema.yaml", "ema_teacher", {"train": {"mixview_teacher": "ema"}}),
     ("variant_zoom_out.yaml", "zoom_out", {"train": {"scale": [0.5, 1.0]}}),
+    ("variant_tta_labels.yaml", "tta_labels", {"pseudolabel": {"scales": [1.0, 1.25, 1.5], "hflip": True}}),
 ])
 def test_variant_overlay_adds_a_row_beside_the_configured_variants(overlay: str, name: str, entry: dict) -> None:
     base = yaml.safe_load((CONFIG / "config.yaml").read_text())["variants"]

@@ -39,7 +39,7 @@ from workflow_helpers import base_config, snakemake, snakemake_command, snakemak
 from workflow_helpers import write_config as write_workflow_config
 
 from g2a.cli import main
-from g2a.config import COMMON_ENCODERS, check_encoder, load_config
+from g2a.config import COMMON_ENCODERS, check_config, check_encoder, load_config
 from g2a.data.shard import read_label_shard
 from g2a.errors import ConfigError, G2AError
 from g2a.models import build_model, checkpoint_provenance, load_checkpoint, save_checkpoint
@@ -313,6 +313,16 @@ def test_bad_config_is_rejected_by_load_config(tmp_path: Path, case: str, capsys
     status, err = run_cli(capsys, "train", "--config", str(path), "--stage", "N1", "--labelled", "x.h5",
                           "--out", str(tmp_path / "N1.pt"))
     refused(status, err, str(path), key)
+
+
+def test_each_train_section_is_checked_as_the_jobs_it_configures_would_build_it() -> None:
+    """N_1 trains supervised, so it needs no unlabelled batch; a later stage and a baseline are refused by key."""
+    base = base_config()
+    check_config({**base, "stages": {"1": {"batch_unlabelled": 0}}})
+    with pytest.raises(ConfigError, match=r"stages\.3\.batch_unlabelled must be at least 1"):
+        check_config({**base, "stages": {"3": {"batch_unlabelled": 0}}})
+    with pytest.raises(ConfigError, match=r"baselines\.train\.lr must be positive"):
+        check_config({**base, "baselines": {**base.get("baselines", {}), "train": {"lr": 0}}})
 
 
 def test_every_common_encoder_is_known_to_smp_or_timm() -> None:

@@ -149,3 +149,22 @@ def test_confidence_threshold_turns_only_unsure_pixels_into_ignore(tmp_path: Pat
     some, _ = labels("0.5")
     kept = some != ignore
     assert (some[kept] == hard[kept]).all()                # a kept pixel keeps its hard label
+
+
+def test_labelling_views_and_no_threshold_are_recorded_in_the_shard(tmp_path: Path) -> None:
+    common, frames, n1 = _frames_and_ground_model(tmp_path)
+    out = tmp_path / "X2_tta.h5"
+    _run("pseudolabel", *common, "--checkpoint", str(n1), "--frames", str(frames / "uav02.h5"), "--height", "2",
+         "--out", str(out), "--confidence", "none", "--scales", "1.0", "1.5", "--hflip")
+    with h5py.File(out) as handle:
+        labels, attrs = handle["labels"][...], dict(handle.attrs)
+    assert labels.shape == (4, 24, 40) and (labels < int(attrs["ignore_index"])).all()
+    assert json.loads(attrs["config_json"]) == {"confidence": None, "scales": [1.0, 1.5], "hflip": True}
+
+
+def test_nonpositive_labelling_scale_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    common, frames, n1 = _frames_and_ground_model(tmp_path, iterations=1)
+    assert main(["pseudolabel", *common, "--checkpoint", str(n1), "--frames", str(frames / "uav02.h5"),
+                 "--height", "2", "--out", str(tmp_path / "X2.h5"), "--scales", "1", "0"]) == 2
+    assert "pseudolabel.scales must be positive factors, got [1.0, 0.0]" in capsys.readouterr().err
+    assert not (tmp_path / "X2.h5").exists()

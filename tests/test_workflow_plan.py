@@ -14,6 +14,7 @@ from g2a.workflow import (
     Chain,
     baseline_settings_dict,
     freeze_config,
+    pseudolabel_args,
     stage_settings_dict,
     train_launcher,
 )
@@ -147,3 +148,9 @@ def test_a_job_reads_the_config_its_run_was_planned_with(tmp_path: Path, monkeyp
     first[1].unlink()
     with pytest.raises(ConfigError, match="snapshot .* is gone"):
         load_config(effective)
+
+
+def test_pseudolabel_jobs_pass_every_option_so_a_chains_override_wins() -> None:
+    assert pseudolabel_args({}) == "--confidence none --scales 1.0 --no-hflip"
+    assert pseudolabel_args({"confidence": 0.9, "scales": [1, 1.25], "hflip": True}) == (
+        "--confidence 0.9 --scales 1.0 1.25 --hflip")

@@ -6,12 +6,12 @@ import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
-from g2a.device import AMP_MODES
 from g2a.errors import ConfigError
 
 UNLABELLED_LOSSES = ("mixview", "mixview_public", "classmix", "none")
 INITS = ("scratch", "warm")
 MIXVIEW_TEACHERS = ("online", "ema")
+AMP_MODES = ("bf16", "fp16")  # mixed precision on CUDA (g2a.device.resolve_precision); null: fp32
 
 
 @dataclass(frozen=True)

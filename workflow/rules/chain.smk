@@ -27,7 +27,7 @@ for _i in range(1, MAX_STAGES + 1):
                     f"--out {output.refresh}" if output.refresh else ""
                 ),
                 options=lambda wc: chain_of(wc).pseudolabel_options(config),
-                confidence=lambda wc: confidence_arg(chain_of(wc).pseudolabel_options(config)),
+                options_args=lambda wc: pseudolabel_args(chain_of(wc).pseudolabel_options(config)),
                 code=source_hash("pseudolabel"),
             log:
                 f"results/{{dataset}}/logs/{{chain}}/pseudolabel_{_i}.log",
@@ -42,7 +42,7 @@ for _i in range(1, MAX_STAGES + 1):
             shell:
                 "g2a pseudolabel --config {params.config} --checkpoint {input.checkpoint} "
                 "--frames {input.frames} --height {params.height} --out {output.nearest} {params.refresh} "
-                "{params.confidence} --threads {threads} --no-progress > {log} 2>&1"
+                "{params.options_args} --threads {threads} --no-progress > {log} 2>&1"
 
     rule:
         name:

@@ -11,6 +11,7 @@ from g2a.workflow import (
     PaperPlan,
     baseline_settings_dict,
     freeze_config,
+    pseudolabel_args,
     source_hash,
     train_launcher,
 )
@@ -97,12 +98,6 @@ def warm_start(wildcards, i):
 def labelled_args(wildcards, input, i):
     c = chain_of(wildcards)
     return " ".join(f"--labelled {store}" + (f"={shard}" if shard else "") for store, shard in c.psi(i))
-
-
-def confidence_arg(options):
-    """The pseudo-label confidence threshold as a `g2a pseudolabel` option ('' when off)."""
-    value = options.get("confidence")
-    return "" if value is None else f"--confidence {value}"
 
 
 def replica_chain(wildcards):
