@@ -58,6 +58,7 @@ ClassMix::eval_classmix.csv
 Ours::eval_N10.csv
 Ours + ema_teacher:variants/ema_teacher/:eval_N10.csv
 Ours + zoom_out:variants/zoom_out/:eval_N10.csv
+Ours + zoom_out_mild:variants/zoom_out_mild/:eval_N10.csv
 Ours + tta_labels:variants/tta_labels/:eval_N10.csv
 Oracle::eval_oracle.csv
 RUNS
@@ -73,7 +74,7 @@ shard_quality() {
 # to plan its jobs. `overlay_args NAME…` prints `-- --configfile FILE …` for those of NAME… that have one.
 OVERLAYS=(stages_600=config/long_stages.yaml ema_teacher=config/variant_ema.yaml
           confident=config/variant_confident.yaml zoom_out=config/variant_zoom_out.yaml
-          tta_labels=config/variant_tta_labels.yaml)
+          zoom_out_mild=config/variant_zoom_out_mild.yaml tta_labels=config/variant_tta_labels.yaml)
 overlay_args() {
   local name entry files=()
   for name in "$@"; do

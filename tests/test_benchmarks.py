@@ -6,6 +6,9 @@ import importlib.util
 from datetime import UTC, datetime
 from pathlib import Path
 
+import numpy as np
+import pytest
+
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
@@ -91,3 +94,14 @@ def test_stage_losses_mean_of_a_curve_column(tmp_path: Path) -> None:
     assert stage_losses.largest_loss(curve) == (0.9, 20)
     assert abs(stage_losses.mean_of(curve, "loss_supervised") - 0.3) < 1e-12
     assert set(stage_losses.stage_curves(tmp_path)) == {2}
+
+
+def test_labelling_views_parse_and_tabulate() -> None:
+    views = load("labelling_views")
+    assert views.parse_view("1") == ((1.0,), False)
+    assert views.parse_view("1,1.25+flip") == ((1.0, 1.25), True)
+    with pytest.raises(ValueError, match="S\\[,S...\\]\\[\\+flip\\]"):
+        views.parse_view("1.5+mirror")
+    text = views.markdown([("N1.pt", "uav03.h5", "1+flip", 0.51234, np.array([0.5, 0.25]))], ["Road", "Car"])
+    assert text.splitlines()[0] == "| checkpoint | frames | view | mIoU | Road | Car |"
+    assert text.splitlines()[2] == "| `N1.pt` | `uav03.h5` | `1+flip` | 0.512 | 0.50 | 0.25 |"

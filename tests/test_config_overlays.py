@@ -37,6 +37,7 @@ def test_one_seed_runs_every_method_once_and_keeps_the_rest_of_paper() -> None:
     ("variant_confident.yaml", "confident", {"pseudolabel": {"confidence": 0.9}}),
     ("variant_ema.yaml", "ema_teacher", {"train": {"mixview_teacher": "ema"}}),
     ("variant_zoom_out.yaml", "zoom_out", {"train": {"scale": [0.5, 1.0]}}),
+    ("variant_zoom_out_mild.yaml", "zoom_out_mild", {"train": {"scale": [0.8, 1.0]}}),
     ("variant_tta_labels.yaml", "tta_labels", {"pseudolabel": {"scales": [1.0, 1.25, 1.5], "hflip": True}}),
 ])
 def test_variant_overlay_adds_a_row_beside_the_configured_variants(overlay: str, name: str, entry: dict) -> None:
@@ -60,6 +61,14 @@ def test_short_ground_overlay_changes_n1_only() -> None:
     short_ground = merged("short_ground.yaml")
     assert base["stages"]["1"]["iterations"] == 2400 and short_ground["stages"] == {"1": {"iterations": 800}}
     assert {k: short_ground[k] for k in ("train", "baselines")} == {k: base[k] for k in ("train", "baselines")}
+
+
+def test_ground_4800_overlay_changes_n1_only() -> None:
+    """ground_4800.yaml is N_1 at twice the default (4,800 iterations); nothing else changes."""
+    base = yaml.safe_load((CONFIG / "config.yaml").read_text())
+    long_ground = merged("ground_4800.yaml")
+    assert long_ground["stages"] == {"1": {"iterations": 2 * base["stages"]["1"]["iterations"]}}
+    assert {k: long_ground[k] for k in ("train", "baselines")} == {k: base[k] for k in ("train", "baselines")}
 
 
 # a config file, then on the same line (or, in wrapped Markdown prose, the next) a word that is not an option
