@@ -60,6 +60,7 @@ Ours + ema_teacher:variants/ema_teacher/:eval_N10.csv
 Ours + zoom_out:variants/zoom_out/:eval_N10.csv
 Ours + zoom_out_mild:variants/zoom_out_mild/:eval_N10.csv
 Ours + tta_labels:variants/tta_labels/:eval_N10.csv
+Ours + flip_labels:variants/flip_labels/:eval_N10.csv
 Oracle::eval_oracle.csv
 RUNS
 }
@@ -74,7 +75,8 @@ shard_quality() {
 # to plan its jobs. `overlay_args NAME…` prints `-- --configfile FILE …` for those of NAME… that have one.
 OVERLAYS=(stages_600=config/long_stages.yaml ema_teacher=config/variant_ema.yaml
           confident=config/variant_confident.yaml zoom_out=config/variant_zoom_out.yaml
-          zoom_out_mild=config/variant_zoom_out_mild.yaml tta_labels=config/variant_tta_labels.yaml)
+          zoom_out_mild=config/variant_zoom_out_mild.yaml tta_labels=config/variant_tta_labels.yaml
+          flip_labels=config/variant_flip_labels.yaml)
 overlay_args() {
   local name entry files=()
   for name in "$@"; do
@@ -82,7 +84,8 @@ overlay_args() {
       if [[ ${entry%%=*} == "$name" && ! " ${files[*]} " =~ " ${entry#*=} " ]]; then files+=("${entry#*=}"); fi
     done
   done
-  if (( ${#files[@]} )); then printf -- '--\n'; printf -- '--configfile\n%s\n' "${files[@]}"; fi
+  # one --configfile before all the files: Snakemake keeps only the last of repeated --configfile options
+  if (( ${#files[@]} )); then printf -- '--\n--configfile\n'; printf -- '%s\n' "${files[@]}"; fi
 }
 # Claim 4's ablations, each NAME=its final eval CSV (an interval-K chain ends at the top height's stage).
 ABLATIONS=(stages_600=eval_N10 interval_2=eval_N5 interval_3=eval_N4 no_mixview=eval_N10

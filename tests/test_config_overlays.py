@@ -38,6 +38,7 @@ def test_one_seed_runs_every_method_once_and_keeps_the_rest_of_paper() -> None:
     ("variant_ema.yaml", "ema_teacher", {"train": {"mixview_teacher": "ema"}}),
     ("variant_zoom_out.yaml", "zoom_out", {"train": {"scale": [0.5, 1.0]}}),
     ("variant_zoom_out_mild.yaml", "zoom_out_mild", {"train": {"scale": [0.8, 1.0]}}),
+    ("variant_flip_labels.yaml", "flip_labels", {"pseudolabel": {"hflip": True}}),
     ("variant_tta_labels.yaml", "tta_labels", {"pseudolabel": {"scales": [1.0, 1.25, 1.5], "hflip": True}}),
 ])
 def test_variant_overlay_adds_a_row_beside_the_configured_variants(overlay: str, name: str, entry: dict) -> None:
