@@ -3,6 +3,7 @@
 # its mirror image; unlike the zoomed views of `tta_labels` (config/variant_tta_labels.yaml), the mirror helps an
 # adapted teacher as much as the ground one (README). Training and evaluation are unchanged; N_1 is shared.
 #   snakemake --profile profiles/default results/synth/variants/flip_labels/eval_N10.csv --configfile config/variant_flip_labels.yaml
-# Snakemake merges it into config.yaml's `variants:` (with the other variant overlays too: one row each).
+# Snakemake merges it into config.yaml's `variants:`; several overlays give one row each when they follow one
+# --configfile, all files after it (of repeated --configfile options Snakemake keeps only the last).
 variants:
   flip_labels: {pseudolabel: {hflip: true}}

@@ -4,6 +4,7 @@
 # 1.25 and 1.5 times its size, each also mirrored: the zoomed views show the height's objects larger, as the
 # teacher saw them one metre lower. Training and evaluation are unchanged; N_1 (Ground-only) is shared.
 #   snakemake --profile profiles/default results/synth/variants/tta_labels/eval_N10.csv --configfile config/variant_tta_labels.yaml
-# Snakemake merges it into config.yaml's `variants:` (with the other variant overlays too: one row each).
+# Snakemake merges it into config.yaml's `variants:`; several overlays give one row each when they follow one
+# --configfile, all files after it (of repeated --configfile options Snakemake keeps only the last).
 variants:
   tta_labels: {pseudolabel: {scales: [1.0, 1.25, 1.5], hflip: true}}

@@ -89,13 +89,9 @@ def predict_batches(model: nn.Module, images_u8: np.ndarray, batch_size: int, de
         x = normalize(to_float(_to_device(batch, device)))
         if augmented:
             confidence, labels = augmented_probabilities(model, x, scales, hflip, precision).max(dim=1)
-            yield labels.to(torch.uint8).cpu().numpy(), (confidence.cpu().numpy() if with_confidence else None)
-            continue
-        with precision.autocast():
-            logits = forward_padded(model, x)
-        logits = logits.float()
-        if with_confidence:
-            confidence, labels = logits.softmax(dim=1).max(dim=1)
-            yield labels.to(torch.uint8).cpu().numpy(), confidence.cpu().numpy()
         else:
-            yield logits.argmax(dim=1).to(torch.uint8).cpu().numpy(), None
+            with precision.autocast():
+                logits = forward_padded(model, x)
+            logits = logits.float()
+            confidence, labels = logits.softmax(dim=1).max(dim=1) if with_confidence else (None, logits.argmax(dim=1))
+        yield labels.to(torch.uint8).cpu().numpy(), (confidence.cpu().numpy() if with_confidence else None)

@@ -95,6 +95,17 @@ def test_snakemake_reads_every_word_after_configfile_as_a_config_file() -> None:
     assert parsed.targets == ["results/x.csv"]
 
 
+def test_snakemake_keeps_only_the_last_of_repeated_configfile_options() -> None:
+    """Why docs/make_tables.sh and the overlays' comments put several overlays after one --configfile."""
+    from snakemake.cli import get_argument_parser
+
+    a, b = "config/variant_ema.yaml", "config/variant_tta_labels.yaml"
+    repeated = get_argument_parser().parse_args(["results/x.csv", "--configfile", a, "--configfile", b])
+    assert [str(p) for p in repeated.configfile] == [b]
+    once = get_argument_parser().parse_args(["results/x.csv", "--configfile", a, b])
+    assert [str(p) for p in once.configfile] == [a, b]
+
+
 def test_no_documented_command_puts_a_target_after_configfile() -> None:
     repo = CONFIG.parent
     wrong = [f"{path.relative_to(repo)}: --configfile {m['file']} {m['next']}"

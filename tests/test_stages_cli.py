@@ -10,6 +10,7 @@ from pathlib import Path
 import h5py
 import pytest
 import torch
+import yaml
 from fixtures import fixture_config, make_airs_fixture, make_airsim_fixture, write_config
 
 from g2a.cli import main
@@ -152,12 +153,21 @@ def test_confidence_threshold_turns_only_unsure_pixels_into_ignore(tmp_path: Pat
 
 
 def test_labelling_views_and_no_threshold_are_recorded_in_the_shard(tmp_path: Path) -> None:
+    """`--confidence none` lifts the config's threshold (at 1.0, a briefly trained N_1 is sure of few pixels)."""
     common, frames, n1 = _frames_and_ground_model(tmp_path)
-    out = tmp_path / "X2_tta.h5"
-    _run("pseudolabel", *common, "--checkpoint", str(n1), "--frames", str(frames / "uav02.h5"), "--height", "2",
-         "--out", str(out), "--confidence", "none", "--scales", "1.0", "1.5", "--hflip")
-    with h5py.File(out) as handle:
-        labels, attrs = handle["labels"][...], dict(handle.attrs)
+    config = Path(common[common.index("--config") + 1])
+    write_config(config, {**yaml.safe_load(config.read_text()), "pseudolabel": {"confidence": 1.0}})
+
+    def shard(name: str, *options: str) -> tuple[object, dict]:
+        out = tmp_path / f"{name}.h5"
+        _run("pseudolabel", *common, "--checkpoint", str(n1), "--frames", str(frames / "uav02.h5"), "--height", "2",
+             "--out", str(out), *options)
+        with h5py.File(out) as handle:
+            return handle["labels"][...], dict(handle.attrs)
+
+    labels, attrs = shard("X2_config_threshold")
+    assert (labels == int(attrs["ignore_index"])).mean() > 0.5
+    labels, attrs = shard("X2_views", "--confidence", "none", "--scales", "1.0", "1.5", "--hflip")
     assert labels.shape == (4, 24, 40) and (labels < int(attrs["ignore_index"])).all()
     assert json.loads(attrs["config_json"]) == {"confidence": None, "scales": [1.0, 1.5], "hflip": True}
 
