@@ -40,6 +40,7 @@ readme: env
 	PATH="$(CURDIR)/$(BIN):$$PATH" bash docs/make_tables.sh
 	$(BIN)/g2a readme README.md
 	$(BIN)/g2a readme docs/measurements.md
+	$(BIN)/g2a readme docs/runs.md
 
 # Regenerate environment.lock from pyproject.toml (every runtime and test dependency, pinned).
 lock:

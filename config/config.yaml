@@ -113,7 +113,7 @@ train:                    # every stage N_i (Algorithm 1); override one stage un
 stages:                   # per-stage overrides of `train`, keyed by i
   "1": {iterations: 2400} # N_1 (Ground-only) trains from scratch on the labelled ground frames. 800 (the default
                           # before; config/short_ground.yaml) made a weaker first teacher: the chain gained less
-                          # (README, "Claim 2's cause"); 2,400 cost 650 s on 2 cores against 192 s
+                          # (docs/measurements.md, "Claim 2's cause"); 2,400 cost 650 s on 2 cores against 192 s
 
 pseudolabel:
   batch_size: 32
@@ -140,7 +140,7 @@ ablations:                # chains beside the method: results/<ds>/ablations/<na
                           # no_nearest_neighbour: from scratch, N_i sees x_i only through MixView (claims: vs scratch)
 
 variants: {}              # improvements beyond the paper: rows of the main table (results/<ds>/variants/<name>/);
-  # none beat the paper's method by more than the seeds' spread here (README); each is an overlay adding its row:
+  # none beat the paper's method by more than the seeds' spread here (README, "Beyond the paper"); each is an overlay adding its row:
   # config/variant_ema.yaml (a mean teacher for MixView) and config/variant_confident.yaml, with --configfile
 
 paper:                    # the paper's tables and figures: snakemake --cores 2 results/synth/paper/index.md

@@ -1,5 +1,5 @@
 # Overlay: the `confident` variant as a row of the main table (pseudo-label pixels below 0.9 softmax confidence
-# are ignored). It fell below Ground-only on the default street (README), so config.yaml leaves it out.
+# are ignored). It fell below Ground-only on the default street (docs/measurements.md), so config.yaml leaves it out.
 #   snakemake --profile profiles/default results/synth/paper/main_table.csv --configfile config/variant_confident.yaml
 # Snakemake merges it into config.yaml's `variants:`; several overlays give one row each when they follow one
 # --configfile, all files after it (of repeated --configfile options Snakemake keeps only the last).

@@ -67,7 +67,7 @@ def test_page_without_blocks_is_an_error(tmp_path: Path) -> None:
     assert main(["readme", str(page)]) == 2
 
 
-@pytest.mark.parametrize("page", ["README.md", "docs/measurements.md"])
+@pytest.mark.parametrize("page", ["README.md", "docs/measurements.md", "docs/runs.md"])
 def test_the_page_holds_the_current_text_of_every_committed_file_it_includes(page: str) -> None:
     """Blocks of files under docs/ (committed, unlike results/) match those files: `g2a readme PAGE` was rerun."""
     from g2a.readme import BLOCK
