@@ -6,7 +6,9 @@ import argparse
 import json
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
+
+from g2a.errors import ConfigError
 
 if TYPE_CHECKING:
     import torch
@@ -139,18 +141,30 @@ def run_train(args: argparse.Namespace) -> int:
     from g2a import distributed
     from g2a.config import load_config
     from g2a.train.settings import model_settings, stage_settings
+    from g2a.workflow import stage_settings_dict
 
     config = load_config(args.config)
-    base = dict(config.get("train", {}))
-    if args.index is not None:
-        base.update(config.get("stages", {}).get(str(args.index), {}))
-    settings = stage_settings(base, **json.loads(args.settings))
+    base = dict(config.get("train", {})) if args.index is None else stage_settings_dict(config, args.index)
+    settings = stage_settings(base, **_settings_json(args.settings))
     world = distributed.World.from_env()  # under torchrun: this process's rank
     device = distributed.setup(world, _runtime(args, config, world.size))
     _train(args, config, settings, model_settings(config.get("model")), device, world)
     # not in a `finally`: after an error the other ranks may wait in a collective; torchrun stops them
     distributed.shutdown(world)
     return 0
+
+
+def _settings_json(text: str) -> dict[str, Any]:
+    """--settings: a JSON object of train settings."""
+    try:
+        settings = json.loads(text)
+    except json.JSONDecodeError as error:
+        raise ConfigError(f"--settings is not JSON ({error})",
+                          fix='pass an object, e.g. --settings \'{"lr": 0.01}\'') from None
+    if not isinstance(settings, dict):
+        raise ConfigError(f"--settings is {type(settings).__name__} JSON, not an object",
+                          fix='pass an object, e.g. --settings \'{"lr": 0.01}\'')
+    return settings
 
 
 def _train(args: argparse.Namespace, config: dict, settings: StageSettings, model: ModelSettings,
@@ -246,16 +260,28 @@ def register_eval(sub: argparse._SubParsersAction, add_config: AddConfig) -> Non
     p.set_defaults(func=run_eval)
 
 
+def _eval_target(text: str) -> Any:
+    """--target SEQUENCE:HEIGHT:STORE as an EvalTarget."""
+    from g2a.evaluate import EvalTarget
+
+    parts = text.split(":", 2)
+    try:
+        if len(parts) != 3:
+            raise ValueError(text)
+        return EvalTarget(parts[0], float(parts[1]), Path(parts[2]))
+    except ValueError:
+        raise ConfigError(f"--target {text!r} is not SEQUENCE:HEIGHT:STORE",
+                          fix="e.g. --target uav05:5:results/synth/frames/uav05.h5 (HEIGHT 'nan' for random "
+                              "heights)") from None
+
+
 def run_eval(args: argparse.Namespace) -> int:
     from g2a.config import load_config
-    from g2a.evaluate import EvalTarget, evaluate, write_eval_csv
+    from g2a.evaluate import evaluate, write_eval_csv
 
     config = load_config(args.config)
     device = _runtime(args, config)
-    targets = []
-    for text in args.target:
-        sequence, height, store = text.split(":", 2)
-        targets.append(EvalTarget(sequence, float(height), Path(store)))
+    targets = [_eval_target(text) for text in args.target]
     checkpoint = Path(args.checkpoint)
     options = config.get("eval", {})
     rows = evaluate(checkpoint, targets, device=device, batch_size=options.get("batch_size", 32),

@@ -58,6 +58,10 @@ def check_config(config: dict[str, Any], source: str | Path = "config") -> None:
             dataset_from_config(name, entry)
         except ConfigError as error:
             raise ConfigError(error.message, path=source, fix=error.fix) from None
+        if "synth" in entry and Path(entry["root"]) != Path("data") / name:  # the synth rule writes data/<name>/
+            raise ConfigError(f"invalid config key datasets.{name}.root: a synthetic data set is generated into "
+                              f"data/{name}, not {entry['root']}", path=source,
+                              fix=f"set root: data/{name} (or drop the synth: block for data of your own)")
     for k, name in enumerate(config.get("default_datasets", [])):
         if name not in datasets:
             raise ConfigError(

@@ -145,3 +145,10 @@ def resolve_precision(amp: str | None, device: torch.device, key: str = "train.a
         raise ConfigError(f"{key}: bf16 requested but {torch.cuda.get_device_name(device)} has no native bf16",
                           fix="use fp16 (with loss scaling) or null")
     return Precision(amp, device.type)
+
+
+def to_device(frames: torch.Tensor, device: torch.device) -> torch.Tensor:
+    """Move uint8 frames (4x less to copy than float32) to `device`; pinned for an asynchronous copy on CUDA."""
+    if device.type != "cuda":
+        return frames.to(device)
+    return frames.pin_memory().to(device, non_blocking=True)

@@ -45,7 +45,8 @@ def evaluate(checkpoint: Path, targets: list[EvalTarget], *, device: torch.devic
     for target in tqdm(targets, desc=f"eval {checkpoint.stem}", unit="seq", disable=not progress):
         frames = read_frame_store(target.store)
         if frames.labels is None:
-            raise ValueError(f"{target.store} has no labels to evaluate against")
+            raise DataError("frame store has no labels to evaluate against", path=target.store,
+                            fix="evaluate on labelled frames (a flight height's test list or the test sequence)")
         check_compatible(provenance, num_classes=int(frames.attrs["num_classes"]),
                          dataset=str(frames.attrs["dataset"]), path=checkpoint)
         matrix = ConfusionMatrix(len(classes), int(frames.attrs["ignore_index"]))

@@ -12,6 +12,7 @@ import numpy as np
 
 from g2a.data.palette import colorize
 from g2a.data.store import read_frame_store
+from g2a.errors import DataError
 from g2a.io import atomic_path
 from g2a.paper import Row, Runs, read_scores
 
@@ -104,7 +105,8 @@ def qualitative_figure(models: Mapping[str, Path], stores: Sequence[tuple[str, P
     for label, path in stores:
         store = read_frame_store(path)
         if store.labels is None:
-            raise ValueError(f"{path} has no labels: the qualitative figure needs labelled evaluation frames")
+            raise DataError("frame store has no labels, and the qualitative figure shows the ground truth",
+                            path=path, fix="draw it from labelled evaluation frames")
         for k in pick_frames(frames_per_store, len(store)):
             rows.append((label, store.images[k], store.labels[k]))
     images = np.stack([r[1] for r in rows])

@@ -13,7 +13,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from g2a.augment import normalize, to_float
-from g2a.device import Precision
+from g2a.device import Precision, to_device
 from g2a.models import build_model, forward_padded, load_checkpoint
 from g2a.train.settings import model_settings
 
@@ -33,13 +33,6 @@ def model_from_checkpoint(path: Path, device: torch.device) -> tuple[nn.Module, 
     model.load_state_dict(state)
     model = model.to(device).eval()
     return model, provenance
-
-
-def _to_device(batch: torch.Tensor, device: torch.device) -> torch.Tensor:
-    """uint8 frames to `device` (4x less to copy than float32; pinned and asynchronous on CUDA)."""
-    if device.type != "cuda":
-        return batch.to(device)
-    return batch.pin_memory().to(device, non_blocking=True)
 
 
 def _resized(x: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
@@ -86,7 +79,7 @@ def predict_batches(model: nn.Module, images_u8: np.ndarray, batch_size: int, de
     augmented = tuple(scales) != (1.0,) or hflip
     for start in range(0, images_u8.shape[0], batch_size):
         batch = torch.from_numpy(np.ascontiguousarray(images_u8[start:start + batch_size]))
-        x = normalize(to_float(_to_device(batch, device)))
+        x = normalize(to_float(to_device(batch, device)))
         if augmented:
             confidence, labels = augmented_probabilities(model, x, scales, hflip, precision).max(dim=1)
         else:

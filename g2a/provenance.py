@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import hashlib
 import json
 import subprocess
 from pathlib import Path
@@ -35,6 +36,35 @@ def code_version() -> str:
     """g2a's version, with the git commit when running from a checkout (e.g. '0.1.0+3f2a9c1d0e4b')."""
     commit = git_commit()
     return f"{__version__}+{commit}" if commit else __version__
+
+
+# sources whose change reruns a rule kind (README, "What triggers a rerun")
+RULE_SOURCES = {
+    "synth": ["synth", "io.py"],
+    "prepare": ["data", "io.py"],
+    "pseudolabel": ["pseudolabel.py", "inference.py", "models", "augment.py", "data/shard.py", "data/store.py",
+                    "device.py"],
+    "train": ["train", "models", "mixview.py", "losses.py", "augment.py", "data/shard.py", "data/store.py",
+              "device.py", "distributed.py"],
+    "eval": ["evaluate.py", "metrics.py", "inference.py", "models", "augment.py", "data/store.py", "device.py"],
+    "shard_quality": ["evaluate.py", "metrics.py", "data/shard.py", "data/store.py"],
+    # the paper's tables and figures, and the report's: what reads eval CSVs and draws (the qualitative figure
+    # also predicts, so its rule hashes "eval" too)
+    "tables": ["paper.py", "claims.py", "figures.py", "report.py", "paper_commands.py", "metrics.py",
+               "data/palette.py"],
+}
+
+
+def source_hash(kind: str) -> str:
+    """Hash of the g2a sources that decide what a rule of `kind` computes (`RULE_SOURCES`)."""
+    digest = hashlib.sha256()
+    for entry in RULE_SOURCES[kind]:
+        path = _PACKAGE_DIR / entry
+        files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
+        for file in files:
+            digest.update(str(file.relative_to(_PACKAGE_DIR)).encode())
+            digest.update(file.read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def config_hash(config: Any) -> str:

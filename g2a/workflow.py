@@ -14,6 +14,7 @@ Stage i trains on Ψ_i = ground truth of height 1 ∪ X_k by N_k (k = 2..i-1, re
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from collections.abc import Mapping
@@ -43,32 +44,6 @@ PAPER_SECTIONS = (
 # beyond the paper, where every height's training frames carry true labels (not AIRs-Street)
 PSEUDOLABEL_QUALITY_SECTION = ("Pseudo-label quality of the chain (beyond the paper)", "pseudolabel_quality.md")
 BASELINES = ("ground_only", "pseudo_labeling", "classmix", "oracle")
-PACKAGE_DIR = Path(__file__).resolve().parent
-
-# sources whose change reruns a rule kind (README, "What triggers a rerun")
-RULE_SOURCES = {
-    "synth": ["synth", "io.py"],
-    "prepare": ["data", "io.py"],
-    "pseudolabel": ["pseudolabel.py", "inference.py", "models", "augment.py", "data/shard.py", "device.py"],
-    "train": ["train", "models", "mixview.py", "losses.py", "augment.py", "data/shard.py", "device.py",
-              "distributed.py"],
-    "eval": ["evaluate.py", "metrics.py", "inference.py", "models", "augment.py", "device.py"],
-    "shard_quality": ["evaluate.py", "metrics.py", "data/shard.py", "data/store.py"],
-}
-
-
-def source_hash(kind: str) -> str:
-    """Hash of the g2a sources that decide what a rule of `kind` computes."""
-    digest = hashlib.sha256()
-    for entry in RULE_SOURCES[kind]:
-        path = PACKAGE_DIR / entry
-        files = sorted(path.rglob("*.py")) if path.is_dir() else [path]
-        for file in files:
-            digest.update(str(file.relative_to(PACKAGE_DIR)).encode())
-            digest.update(file.read_bytes())
-    return digest.hexdigest()[:16]
-
-
 SEEDS = "seeds"
 VARIANT_SECTIONS = ("ablations", "variants")  # config sections of chains beside the method
 
@@ -213,6 +188,14 @@ class Chain:
             sources.append((self.train_frames(i), self.shard(i, i - 1)))
         return sources
 
+    def unlabelled(self, i: int) -> list[Path]:
+        """U_i, the frames of height i that stage i's MixView labels with N_i (none for Ground-only N_1)."""
+        return [self.train_frames(i)] if i >= 2 else []
+
+    def stores_read(self, i: int) -> list[Path]:
+        """Every frame store `train_i` reads: Ψ_i's and U_i (not in Ψ_i without nearest-neighbour labels)."""
+        return sorted({store for store, _ in self.psi(i)} | set(self.unlabelled(i)))
+
     def producers(self, i: int) -> list[tuple[Path, Path]]:
         """(label shard, the checkpoint that must have made it) for each shard of Ψ_i: X_k by N_j is N_j's."""
         made_by = [(self.shard(k, k), self.checkpoint(k)) for k in range(2, i)]
@@ -275,6 +258,24 @@ def freeze_config(config: dict[str, Any], path: Path) -> tuple[Path, Path]:
     return path, snapshot
 
 
+def prepare_params(spec: DatasetSpec, list_name: str) -> dict[str, Any]:
+    """What the frame store of one frame list is made from, as the `prepare` job's param: a palette colour,
+    `synth.workers` or another height's list reruns no `prepare` job (the synthetic data's own options rerun
+    `synth`, whose manifest is `prepare`'s input)."""
+    lists = {frame_list.name: frame_list for frame_list in spec.frame_lists()}
+    if list_name not in lists:
+        raise ConfigError(f"data set {spec.name!r} has no frame list {list_name!r}",
+                          fix=f"use one of {', '.join(lists)}")
+    return {"layout": spec.layout, "root": str(spec.root), "classes": list(spec.classes),
+            "ignore_index": spec.ignore_index, "resolution": list(spec.resolution),
+            "list": dataclasses.asdict(lists[list_name])}
+
+
+def synth_params(entry: Mapping[str, Any]) -> dict[str, Any]:
+    """The `synth:` options that decide the generated data (not `workers`: any count writes the same bytes)."""
+    return {key: value for key, value in entry.get("synth", {}).items() if key != "workers"}
+
+
 def stage_settings_dict(config: dict[str, Any], i: int) -> dict[str, Any]:
     """The effective train settings of stage i: `train:` with `stages.<i>` on top; N_1 trains supervised."""
     settings = {**config.get("train", {}), **config.get("stages", {}).get(str(i), {})}
@@ -326,9 +327,10 @@ class Baselines:
         """The Baselines of a seed folder ('' or 'seeds/<s>/') and a height folder ('' or 'upto<i>/')."""
         chain = Chain.from_config(spec, results, config, replica.rstrip("/") or MAIN_CHAIN)
         stages = int(upto.strip("/").removeprefix("upto")) if upto else None
-        if stages is not None and not 2 <= stages <= chain.length:
+        if stages is not None and not 2 <= stages < chain.length:  # all heights: the folder without upto<i>/
             raise ConfigError(f"baselines up to stage {stages}: data set {spec.name!r} has {chain.length} heights",
-                              fix=f"use upto2 … upto{chain.length}")
+                              fix=f"use upto2 … upto{chain.length - 1}, or baselines/ itself for all "
+                                  f"{chain.length}")
         return Baselines(chain, stages)
 
     def producers(self, method: str) -> list[tuple[Path, Path]]:

@@ -301,6 +301,8 @@ BAD_CONFIGS = {  # name: (top-level changes, key the error must name, target)
     "reversed scale range": ({"variants": {"zoom": {"train": {"scale": [1.0, 0.5]}}}}, "variants.zoom.train.scale",
                              None),
     "misspelt threads kind": ({"threads": {"trian": 1}}, "trian", None),
+    "synthetic data outside data/<name>": ({"datasets": _datasets_with(root="data/elsewhere")},
+                                          "datasets.synth.root", None),
     "unknown default data set": ({"default_datasets": ["nosuch"]}, "default_datasets", None),
     "data set folder missing": ({"default_datasets": ["airsim"]}, "data/airsim not found", None),
 }

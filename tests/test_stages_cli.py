@@ -79,8 +79,15 @@ def test_stage_chain_through_the_cli(tmp_path: Path, layout: str, capsys: pytest
     rows = list(csv.DictReader(lines[1:]))
     assert rows[0]["sequence"] == "uav02" and 0.0 <= float(rows[0]["miou"]) <= 1.0
     assert "iou_Plant" in rows[0]
-
     capsys.readouterr()
+    wrong = [f"uav02:two:{eval_store}", "uav02"] + ([f"uav02:2:{uav02}"] if layout == "airs" else [])  # unlabelled
+    for target in wrong:
+        assert main(["eval", *common, "--checkpoint", str(n2), "--target", target, "--out", str(out)]) == 2
+        err = capsys.readouterr().err
+        assert ("no labels to evaluate" if target.endswith(".h5") and "two" not in target else
+                "SEQUENCE:HEIGHT:STORE") in err and "Traceback" not in err
+    assert list(csv.DictReader(out.read_text().splitlines()[1:])) == rows, "a refused eval keeps the CSV"
+
     _run("provenance", str(out))
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith(f"{out}  [eval")
@@ -178,3 +185,30 @@ def test_nonpositive_labelling_scale_is_refused(tmp_path: Path, capsys: pytest.C
                  "--height", "2", "--out", str(tmp_path / "X2.h5"), "--scales", "1", "0"]) == 2
     assert "pseudolabel.scales must be positive factors, got [1.0, 0.0]" in capsys.readouterr().err
     assert not (tmp_path / "X2.h5").exists()
+
+
+def test_train_refuses_what_it_cannot_run_with_a_fix_and_index_1_is_ground_only(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """No checkpoint for a warm start, no unlabelled frames for MixView, --settings that is not an object: exit 2,
+    one line naming the fix; `--index 1` applies N_1's own settings (supervised, from scratch) on a warm config."""
+    config = _config(tmp_path)
+    frames = tmp_path / "frames"
+    _run("prepare", "--config", str(config), "--dataset", "fixture", "--out", str(frames))
+    train = ["train", "--config", str(config), "--threads", "1", "--no-progress", "--stage", "N2", "--labelled",
+             str(frames / "car00.h5"), "--out", str(tmp_path / "N.pt")]
+    for settings, told in (({"init": "warm", "unlabelled_loss": "none"}, "pass --init"),
+                           ({"unlabelled_loss": "mixview"}, "pass --unlabelled STORE")):
+        capsys.readouterr()
+        assert main([*train, "--settings", json.dumps(settings)]) == 2
+        err = capsys.readouterr().err
+        assert told in err and "Traceback" not in err
+    for text in ("{lr: 1}", "[1]"):
+        assert main([*train, "--settings", text]) == 2
+        assert "--settings" in capsys.readouterr().err
+    warm = yaml.safe_load(config.read_text())
+    warm["train"] = {**TRAIN, "init": "warm", "unlabelled_loss": "mixview"}
+    config.write_text(yaml.safe_dump(warm))
+    assert main([*train, "--index", "1"]) == 0
+    _, provenance = load_checkpoint(tmp_path / "N.pt")
+    trained = json.loads(provenance["config_json"])["train"]
+    assert trained["init"] == "scratch" and trained["unlabelled_loss"] == "none"

@@ -12,7 +12,7 @@ from g2a.errors import ConfigError
 from g2a.models import load_checkpoint
 from g2a.train import stage as stage_module
 from g2a.train.pools import EpochSampler, LabelledPool, UnlabelledPool
-from g2a.train.schedule import ema_decay, mixview_weight, poly_lr
+from g2a.train.schedule import ema_decay, mixview_weight, poly_lr, unlabelled_loss_weight
 from g2a.train.settings import ModelSettings, StageSettings, stage_settings
 from g2a.train.stage import StageData, StageJob, train_stage
 
@@ -24,6 +24,11 @@ def test_mixview_weight_ramps_linearly_from_zero_to_one() -> None:
     assert weights[0] == 0.0 and weights[-1] == 1.0
     assert np.allclose(np.diff(weights), 0.1)
     assert mixview_weight(0, 1) == 1.0
+    # what a stage's loss applies (and its curve's lambda column shows): the ramp for MixView only
+    for loss in ("mixview", "mixview_public"):
+        assert [unlabelled_loss_weight(loss, t, 11) for t in range(11)] == weights
+    assert {unlabelled_loss_weight("classmix", t, 11) for t in range(11)} == {1.0}
+    assert {unlabelled_loss_weight("none", t, 11) for t in range(11)} == {0.0}
 
 
 def test_poly_lr_decays_to_zero_with_power() -> None:
@@ -121,6 +126,33 @@ def test_resumed_stage_equals_uninterrupted_bitwise(tmp_path: Path, monkeypatch:
     untimed = [[line.rsplit(",", 1)[0] for line in job.curve.read_text().splitlines()] for job in (crashed,
                                                                                               _job(tmp_path, "ref"))]
     assert untimed[0] == untimed[1], "the resumed curve's losses equal the uninterrupted one's (images_per_s aside)"
+
+
+def test_a_state_saved_by_other_training_code_is_not_resumed(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                             capsys: pytest.CaptureFixture[str]) -> None:
+    """g2a's training sources are part of the run key: edited code after a kill trains the stage anew."""
+    torch.set_num_threads(1)
+    settings = StageSettings(**SETTINGS, unlabelled_loss="mixview")
+    crashed = _job(tmp_path, "crash")
+    real_save = stage_module.save_state
+
+    def save_then_die(path, key, run, *rest):
+        real_save(path, key, run, *rest)
+        raise KeyboardInterrupt("simulated kill")
+
+    monkeypatch.setattr(stage_module, "save_state", save_then_die)
+    with pytest.raises(KeyboardInterrupt):
+        train_stage(_data(), settings, MODEL, crashed, CPU)
+    monkeypatch.setattr(stage_module, "save_state", real_save)
+    assert crashed.state.is_file()
+    key = stage_module.run_key(settings, MODEL, crashed.provenance)
+    monkeypatch.setattr(stage_module, "source_hash", lambda kind: f"edited {kind} sources")
+    assert stage_module.run_key(settings, MODEL, crashed.provenance) != key
+    capsys.readouterr()
+    train_stage(_data(), settings, MODEL, crashed, CPU)
+    out = capsys.readouterr().out
+    assert "ignoring training state" in out and "resuming" not in out
+    assert len(crashed.curve.read_text().splitlines()) == 2 and crashed.checkpoint.is_file()
 
 
 @pytest.mark.parametrize("teacher", ["online", "ema"])

@@ -37,6 +37,9 @@ def test_psi_is_ground_truth_plus_refreshed_plus_nearest_neighbour_labels(chain:
         (R / "frames/uav03.h5", R / "ours/shards/X3_by_N3.h5"),  # refreshed by N_3 after stage 3
         (R / "frames/uav04.h5", R / "ours/shards/X4_by_N3.h5"),  # nearest neighbour: N_3 labels height 4
     ]
+    # U_i is Ψ_i's own height here, so train_i's inputs are Ψ_i's stores (finished runs keep their inputs)
+    assert chain.stores_read(4) == sorted({store for store, _ in chain.psi(4)}) and chain.stores_read(1) == [
+        R / "frames/car00.h5"]
 
 
 def test_pseudolabel_stage_writes_the_nearest_and_the_refreshed_shard(chain: Chain) -> None:
@@ -69,6 +72,11 @@ def test_baselines_train_on_their_methods_data(chain: Chain) -> None:
     labelled, _ = baselines.sources("oracle")
     assert all(shard is None for _, shard in labelled) and len(labelled) == 4
     assert baselines.checkpoint("ground_only") == chain.checkpoint(1)
+    short = Baselines.of_dirs(chain.spec, Path("results"), {}, "", "upto3/")
+    assert short.checkpoint("classmix") == R / "baselines/upto3/classmix.pt" and short.length == 3
+    for upto in ("upto1/", "upto4/"):  # all 4 heights are baselines/ itself: upto4/ would share its files
+        with pytest.raises(ConfigError, match="use upto2 … upto3"):
+            Baselines.of_dirs(chain.spec, Path("results"), {}, "", upto)
 
 
 def test_oracle_needs_labelled_flight_frames(tmp_path: Path) -> None:
@@ -110,6 +118,9 @@ def test_without_nearest_neighbour_psi_stops_below_the_current_height(tmp_path: 
     chain = _ablation(tmp_path, (1, 2, 3, 4), nearest_neighbour=False)
     assert chain.psi(2) == [(R / "frames/car00.h5", None)]
     assert chain.psi(4)[-1] == (R / "frames/uav03.h5", R / "ablations/variant/shards/X3_by_N3.h5")
+    # U_2 is not in Ψ_2, but train_2 still reads it for MixView: its store is an input, so it is made first
+    assert chain.stores_read(2) == [R / "frames/car00.h5", R / "frames/uav02.h5"]
+    assert chain.unlabelled(2) == [R / "frames/uav02.h5"] and chain.unlabelled(1) == []
 
 
 def test_ablation_settings_apply_from_stage_two(tmp_path: Path) -> None:
@@ -154,3 +165,56 @@ def test_pseudolabel_jobs_pass_every_option_so_a_chains_override_wins() -> None:
     assert pseudolabel_args({}) == "--confidence none --scales 1.0 --no-hflip"
     assert pseudolabel_args({"confidence": 0.9, "scales": [1, 1.25], "hflip": True}) == (
         "--confidence 0.9 --scales 1.0 1.25 --hflip")
+
+
+def test_each_rule_kind_hashes_the_sources_it_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Editing a table's code reruns the tables, not the training; editing training reruns no table."""
+    import shutil
+
+    import g2a.provenance as provenance
+
+    for kind, entries in provenance.RULE_SOURCES.items():
+        missing = [entry for entry in entries if not (provenance._PACKAGE_DIR / entry).exists()]
+        assert not missing, f"RULE_SOURCES[{kind!r}] names sources that are not in g2a/: {missing}"
+    copy = tmp_path / "g2a"
+    shutil.copytree(provenance._PACKAGE_DIR, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(provenance, "_PACKAGE_DIR", copy)
+    before = {kind: provenance.source_hash(kind) for kind in provenance.RULE_SOURCES}
+    for edited, changed in (("claims.py", {"tables"}), ("train/schedule.py", {"train"}),
+                            ("data/store.py", {"prepare", "pseudolabel", "train", "eval", "shard_quality"})):
+        with open(copy / edited, "a") as handle:
+            handle.write("\n# edited\n")
+        after = {kind: provenance.source_hash(kind) for kind in provenance.RULE_SOURCES}
+        assert {kind for kind in after if after[kind] != before[kind]} == changed, edited
+        before = after
+
+
+def test_every_rule_that_runs_g2a_has_a_code_param() -> None:
+    """A rule without `code=source_hash(...)` would keep its outputs when the code that made them changes."""
+    import re
+
+    rules = Path(__file__).resolve().parents[1] / "workflow" / "rules"
+    for path in sorted(rules.glob("*.smk")):
+        for block in re.split(r"\n\s*rule\b", path.read_text())[1:]:
+            name = re.search(r"[:\s]+(?:name:\s*)?f?\"?(\w+)", block).group(1)
+            shell = block.split("shell:", 1)[-1]
+            assert "g2a " in shell or "{params.launcher} train" in shell, f"{path.name}: what does {name} run?"
+            assert "source_hash(" in block, f"{path.name}: rule {name} runs g2a without a code param"
+
+
+def test_a_frame_stores_param_holds_only_what_the_store_is_made_from(tmp_path: Path) -> None:
+    """A palette colour, synth.workers or another height's list reruns no prepare job; the resolution does."""
+    from g2a.workflow import prepare_params, synth_params
+
+    config = fixture_config(tmp_path, "airsim", heights=(1, 2, 3, 4))
+    entry = config["datasets"]["fixture"]
+    before = prepare_params(dataset_spec(config, "fixture"), "uav02")
+    assert before["list"]["name"] == "uav02" and before["resolution"] == list(entry["resolution"])
+    recoloured = {**entry, "palette": [[c, c, c] for c in range(len(entry["classes"]))],
+                  "heights": entry["heights"][:3]}
+    assert prepare_params(dataset_spec({"datasets": {"fixture": recoloured}}, "fixture"), "uav02") == before
+    resized = {**entry, "resolution": [16, 24]}
+    assert prepare_params(dataset_spec({"datasets": {"fixture": resized}}, "fixture"), "uav02") != before
+    with pytest.raises(ConfigError, match="no frame list 'uav09'"):
+        prepare_params(dataset_spec(config, "fixture"), "uav09")
+    assert synth_params({"synth": {"seed": 1, "workers": 4}}) == synth_params({"synth": {"seed": 1}}) == {"seed": 1}

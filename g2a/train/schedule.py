@@ -15,6 +15,16 @@ def mixview_weight(iteration: int, total: int) -> float:
     return min(1.0, max(0.0, iteration / (total - 1)))
 
 
+def unlabelled_loss_weight(unlabelled_loss: str, iteration: int, total: int) -> float:
+    """The weight of the unlabelled loss in a stage's total loss: MixView's λ ramp (either MixView), 1 for
+    ClassMix (its confidence weights the pixels instead), 0 for a supervised stage."""
+    if unlabelled_loss == "none":
+        return 0.0
+    if unlabelled_loss == "classmix":
+        return 1.0
+    return mixview_weight(iteration, total)
+
+
 def ema_decay(iteration: int, max_decay: float = 0.99) -> float:
     """ClassMix teacher decay: min(1 - 1/(t+1), max_decay)."""
     return min(1.0 - 1.0 / (iteration + 1), max_decay)

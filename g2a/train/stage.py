@@ -28,7 +28,7 @@ from torch.nn.parallel import DistributedDataParallel
 from tqdm import tqdm
 
 from g2a.augment import color_jitter, gaussian_blur, normalize, random_hflip, random_scale, to_float
-from g2a.device import Precision, hardware, resolve_precision
+from g2a.device import Precision, hardware, resolve_precision, to_device
 from g2a.distributed import (
     World,
     all_gather,
@@ -43,8 +43,9 @@ from g2a.io import atomic_path, sha256_text
 from g2a.losses import cross_entropy
 from g2a.mixview import apply_mask, class_mix_mask, mixview
 from g2a.models import build_model, checkpoint_provenance, forward_padded, save_checkpoint
+from g2a.provenance import source_hash
 from g2a.train.pools import EpochSampler, LabelledPool, UnlabelledPool
-from g2a.train.schedule import ema_decay, mixview_weight, poly_lr
+from g2a.train.schedule import ema_decay, poly_lr, unlabelled_loss_weight
 from g2a.train.settings import ModelSettings, StageSettings
 from g2a.train.state import load_state, rng_state, save_state
 
@@ -101,8 +102,13 @@ class _Run:
 
 
 def run_key(settings: StageSettings, model: ModelSettings, provenance: dict[str, Any]) -> str:
-    """Identity of a stage run: a saved state is resumed only if it has the same key."""
-    return sha256_text(repr((settings.to_dict(), model, provenance.get("inputs"), provenance.get("stage"))))
+    """Identity of a stage run: a saved state is resumed only if it has the same key.
+
+    The training code is part of it: a state saved before g2a's training sources changed is not resumed (its
+    first iterations ran other code), the stage starts again.
+    """
+    return sha256_text(repr((settings.to_dict(), model, provenance.get("inputs"), provenance.get("stage"),
+                             source_hash("train"))))
 
 
 def train_stage(data: StageData, settings: StageSettings, model_settings: ModelSettings, job: StageJob,
@@ -145,7 +151,9 @@ def _new_run(data: StageData, settings: StageSettings, model_settings: ModelSett
                         decoder_channels=model_settings.decoder_channels)
     if settings.init == "warm":
         if job.init_state is None:
-            raise ValueError("init: warm needs the previous stage's checkpoint")
+            raise ConfigError("train.init is warm but no checkpoint to start from was given",
+                              fix="pass --init with the previous stage's checkpoint (the workflow does), or set "
+                                  "train.init: scratch (`g2a train --index 1` trains N_1 from scratch)")
         model.load_state_dict(job.init_state)
     model = model.to(device).train()
     teacher = None
@@ -164,7 +172,9 @@ def _new_run(data: StageData, settings: StageSettings, model_settings: ModelSett
     unlabelled_sampler = None
     if settings.uses_unlabelled:
         if data.unlabelled is None or len(data.unlabelled) == 0:
-            raise ValueError(f"unlabelled_loss={settings.unlabelled_loss} needs unlabelled frames")
+            raise ConfigError(f"train.unlabelled_loss is {settings.unlabelled_loss} but no unlabelled frames "
+                              "were given", fix="pass --unlabelled STORE (the frames of the stage's height), or "
+                                                "set train.unlabelled_loss: none")
         unlabelled_sampler = EpochSampler(len(data.unlabelled), sampler_generator)
     return _Run(model, optimizer, generator, sampler_generator, labelled_sampler, unlabelled_sampler, teacher,
                 device=device, precision=precision, scaler=precision.grad_scaler(), world=world)
@@ -201,7 +211,7 @@ def _loop(run: _Run, data: StageData, settings: StageSettings, job: StageJob, ke
         lr = poly_lr(settings.lr, t, total, settings.poly_power)
         for group in run.optimizer.param_groups:
             group["lr"] = lr
-        weight = mixview_weight(t, total)
+        weight = unlabelled_loss_weight(settings.unlabelled_loss, t, total)  # logged as the curve's lambda
         loss, supervised, unlabelled, images = _step(run, data, settings, weight, t, device)
         run.window.append((loss, supervised, unlabelled))
         images_in_window += images
@@ -259,18 +269,11 @@ def _share(index: torch.Tensor, world: World) -> torch.Tensor:
     return index[world.rank * per_rank:(world.rank + 1) * per_rank]
 
 
-def _to_device(frames: torch.Tensor, device: torch.device) -> torch.Tensor:
-    """Move uint8 frames (4x less to copy than float32) to `device`; pinned for an asynchronous copy on CUDA."""
-    if device.type != "cuda":
-        return frames.to(device)
-    return frames.pin_memory().to(device, non_blocking=True)
-
-
 def _labelled_batch(run: _Run, data: StageData, settings: StageSettings,
                     device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
     index = _share(run.labelled_sampler.next(settings.batch_labelled), run.world)
-    images = to_float(_to_device(data.labelled.images[index], device))
-    labels = _to_device(data.labelled.labels[index], device).long()
+    images = to_float(to_device(data.labelled.images[index], device))
+    labels = to_device(data.labelled.labels[index], device).long()
     images, labels = _augment(images, labels, settings, run.generator)
     assert labels is not None
     return random_scale(images, labels, settings.scale, data.ignore_index, run.generator)
@@ -279,7 +282,7 @@ def _labelled_batch(run: _Run, data: StageData, settings: StageSettings,
 def _unlabelled_batch(run: _Run, data: StageData, settings: StageSettings, device: torch.device) -> torch.Tensor:
     assert run.unlabelled_sampler is not None and data.unlabelled is not None
     index = _share(run.unlabelled_sampler.next(settings.batch_unlabelled), run.world)
-    images = to_float(_to_device(data.unlabelled.images[index], device))
+    images = to_float(to_device(data.unlabelled.images[index], device))
     return _augment(images, None, settings, run.generator)[0]
 
 
@@ -313,7 +316,7 @@ def _step(run: _Run, data: StageData, settings: StageSettings, weight: float, t:
     """One SGD step; returns (loss, supervised loss, unlabelled loss, images trained on)."""
     x_lab, y_lab = _labelled_batch(run, data, settings, device)
     assert y_lab is not None
-    unlabelled_weight, pixel_weight = weight, None
+    pixel_weight = None
     if settings.uses_mixview:
         x_unl = _unlabelled_batch(run, data, settings, device)
         predictor = run.model if run.teacher is None else run.teacher  # online N_i (paper) or its EMA
@@ -324,7 +327,6 @@ def _step(run: _Run, data: StageData, settings: StageSettings, weight: float, t:
                                run.generator, variant=variant)
     elif settings.unlabelled_loss == "classmix":
         x_mix, y_mix, pixel_weight = _classmix_batch(run, data, settings, device)
-        unlabelled_weight = 1.0
     else:
         x_mix = y_mix = None
     batch = x_lab if x_mix is None else torch.cat([x_lab, x_mix])
@@ -334,7 +336,7 @@ def _step(run: _Run, data: StageData, settings: StageSettings, weight: float, t:
     unlabelled = torch.zeros((), device=device)
     if x_mix is not None:
         unlabelled = cross_entropy(logits[x_lab.shape[0]:], y_mix, data.ignore_index, pixel_weight)
-    loss = supervised + unlabelled_weight * unlabelled
+    loss = supervised + weight * unlabelled
     _optimise(run, loss)
     broadcast_buffers(run.model, run.world)
     if run.teacher is not None:

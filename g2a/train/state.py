@@ -57,7 +57,8 @@ def load_state(path: Path, key: str, run: _Run) -> bool:
         print(f"ignoring unreadable training state {path} ({type(error).__name__}); starting over")
         return False
     if state.get("key") != key or len(state.get("ranks", [])) != run.world.size:
-        print(f"ignoring training state {path}: it belongs to another configuration or inputs; starting over")
+        print(f"ignoring training state {path}: it belongs to another configuration, inputs or training code; "
+              "starting over")
         return False
     run.model.load_state_dict(state["model"])
     run.optimizer.load_state_dict(state["optimizer"])

@@ -48,7 +48,7 @@ for _i in range(1, MAX_STAGES + 1):
         name:
             f"train_{_i}"
         input:
-            frames=lambda wc, i=_i: sorted({str(store) for store, _ in chain_of(wc).psi(i)}),
+            frames=lambda wc, i=_i: [str(store) for store in chain_of(wc).stores_read(i)],
             shards=lambda wc, i=_i: [str(shard) for _, shard in chain_of(wc).psi(i) if shard],
             init=lambda wc, i=_i: [str(chain_of(wc).checkpoint(i - 1))] if warm_start(wc, i) else [],
             producers=lambda wc, i=_i: sorted({str(ckpt) for _, ckpt in chain_of(wc).producers(i)}),
@@ -63,7 +63,7 @@ for _i in range(1, MAX_STAGES + 1):
             # `g2a`, or torchrun with train.processes processes (DDP): bound here, not in the shell text
             launcher=lambda wc, i=_i: train_launcher(chain_of(wc).settings(config, i)),
             labelled=lambda wc, input, i=_i: labelled_args(wc, input, i),
-            unlabelled=lambda wc, i=_i: f"--unlabelled {chain_of(wc).train_frames(i)}" if i >= 2 else "",
+            unlabelled=lambda wc, i=_i: " ".join(f"--unlabelled {store}" for store in chain_of(wc).unlabelled(i)),
             producers=lambda wc, i=_i: producer_args(chain_of(wc).producers(i)),
             init=lambda wc, input: f"--init {input.init}" if input.init else "",
             state=lambda wc, i=_i: chain_of(wc).state(i),

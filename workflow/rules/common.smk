@@ -11,10 +11,12 @@ from g2a.workflow import (
     PaperPlan,
     baseline_settings_dict,
     freeze_config,
+    prepare_params,
     pseudolabel_args,
-    source_hash,
+    synth_params,
     train_launcher,
 )
+from g2a.provenance import source_hash
 from g2a.errors import G2AError
 
 def check_config_before_jobs():

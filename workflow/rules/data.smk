@@ -7,7 +7,7 @@ rule synth:
         manifest="data/{dataset}/synth.json",
     params:
         config=CONFIG_FILE,
-        options=lambda wc: config["datasets"][wc.dataset].get("synth", {}),
+        options=lambda wc: synth_params(config["datasets"][wc.dataset]),
         code=source_hash("synth"),
     log:
         "results/{dataset}/logs/synth.log",
@@ -31,7 +31,7 @@ rule prepare:
         "results/{dataset}/frames/{frame_list}.h5",
     params:
         config=CONFIG_FILE,
-        spec=lambda wc: {"entry": config["datasets"][wc.dataset]},
+        spec=lambda wc: prepare_params(dataset_spec(config, wc.dataset), wc.frame_list),
         code=source_hash("prepare"),
     log:
         "results/{dataset}/logs/prepare_{frame_list}.log",

@@ -14,7 +14,7 @@ rule paper_main_table:
                     category="Paper"),
     params:
         runs=lambda wc: run_args(paper_plan(wc).main_runs()),
-        code=source_hash("eval"),
+        code=source_hash("tables"),
     log:
         "results/{dataset}/logs/paper/main_table.log",
     benchmark:
@@ -40,7 +40,7 @@ rule paper_generalisation:
         markdown="results/{dataset}/paper/generalisation.md",
     params:
         runs=lambda wc: run_args(paper_plan(wc).main_runs()),
-        code=source_hash("eval"),
+        code=source_hash("tables"),
     log:
         "results/{dataset}/logs/paper/generalisation.log",
     benchmark:
@@ -66,7 +66,7 @@ rule paper_adaptability:
                     category="Paper"),
     params:
         curves=lambda wc: pair_args("--curve", ((f"{m}@{h:g}", p) for m, h, p in paper_plan(wc).adaptability_curves())),
-        code=source_hash("eval"),
+        code=source_hash("tables"),
     log:
         "results/{dataset}/logs/paper/adaptability.log",
     benchmark:
@@ -93,7 +93,7 @@ rule paper_progression:
                     category="Paper"),
     params:
         stages=lambda wc: pair_args("--stage", paper_plan(wc).progression().items()),
-        code=source_hash("eval"),
+        code=source_hash("tables"),
     log:
         "results/{dataset}/logs/paper/progression.log",
     benchmark:
@@ -119,7 +119,7 @@ rule paper_ablations:
         plot="results/{dataset}/paper/ablations.png",
     params:
         runs=lambda wc: run_args(paper_plan(wc).ablation_runs()),
-        code=source_hash("eval"),
+        code=source_hash("tables"),
     log:
         "results/{dataset}/logs/paper/ablations.log",
     benchmark:
@@ -145,7 +145,7 @@ rule paper_per_class:
         markdown="results/{dataset}/paper/per_class.md",
     params:
         evals=lambda wc: pair_args("--eval", paper_plan(wc).per_class().items()),
-        code=source_hash("eval"),
+        code=source_hash("tables"),
     log:
         "results/{dataset}/logs/paper/per_class.log",
     benchmark:
@@ -172,7 +172,7 @@ rule paper_claims:
         runs=lambda wc: run_args(paper_plan(wc).main_runs()),
         ablations=lambda wc: run_args(paper_plan(wc).ablation_runs(), "--ablation"),
         parts=lambda wc: claim_args(paper_plan(wc)),
-        code=source_hash("eval"),
+        code=source_hash("tables"),
     log:
         "results/{dataset}/logs/paper/claims.log",
     benchmark:
@@ -201,6 +201,7 @@ rule paper_qualitative:
         stores=lambda wc: pair_args("--store", paper_plan(wc).qualitative_stores()),
         frames=lambda wc: paper_plan(wc).qualitative_frames(),
         code=source_hash("eval"),
+        tables=source_hash("tables"),
     log:
         "results/{dataset}/logs/paper/qualitative.log",
     benchmark:
@@ -228,6 +229,7 @@ rule paper_pseudolabel_quality:
         config=CONFIG_FILE,
         shards=lambda wc, input: " ".join(f"--shard {shard}" for shard in input.shards),
         code=source_hash("shard_quality"),
+        tables=source_hash("tables"),
     log:
         "results/{dataset}/logs/paper/pseudolabel_quality.log",
     benchmark:
@@ -251,6 +253,7 @@ rule paper:
         "results/{dataset}/paper/index.md",
     params:
         sections=lambda wc: pair_args("--section", paper_plan(wc).sections()),
+        code=source_hash("tables"),
     log:
         "results/{dataset}/logs/paper/index.log",
     benchmark:

@@ -38,7 +38,7 @@ rule plot_miou_vs_height:
                      category="Results"),
         markdown="results/{dataset}/report/miou_table.md",
     params:
-        code=source_hash("eval"),
+        code=source_hash("tables"),
     log:
         "results/{dataset}/logs/plot_miou_vs_height.log",
     benchmark:
