@@ -330,8 +330,10 @@ def register_plot(sub: argparse._SubParsersAction, add_config: AddConfig) -> Non
 
 
 def run_plot(args: argparse.Namespace) -> int:
+    from g2a.figures import plot_runs_vs_height
     from g2a.io import atomic_path
-    from g2a.report import markdown_table, plot_miou_vs_height, summary_table, write_table
+    from g2a.paper import Runs
+    from g2a.report import markdown_table, summary_table, write_table
 
     evals = {}
     for text in args.eval:
@@ -339,7 +341,7 @@ def run_plot(args: argparse.Namespace) -> int:
         evals[name] = Path(path)
     table = summary_table(evals)
     write_table(Path(args.table), table)
-    plot_miou_vs_height(evals, Path(args.plot))
+    plot_runs_vs_height([Runs(name, (path,)) for name, path in evals.items()], Path(args.plot))
     text = markdown_table(table)
     if args.markdown:
         with atomic_path(args.markdown) as tmp:

@@ -3,14 +3,10 @@
 from __future__ import annotations
 
 import csv
-import math
 from pathlib import Path
-
-import numpy as np
 
 from g2a.errors import DataError
 from g2a.io import atomic_path
-from g2a.metrics import rai
 
 
 def read_eval_csv(path: Path) -> list[dict[str, str]]:
@@ -26,26 +22,20 @@ def read_eval_csv(path: Path) -> list[dict[str, str]]:
     return rows
 
 
-def miou_by_sequence(rows: list[dict[str, str]]) -> dict[str, tuple[float, float]]:
-    """sequence -> (height, mIoU)."""
-    return {r["sequence"]: (float(r["height"] or "nan"), float(r["miou"])) for r in rows}
-
-
 def summary_table(evals: dict[str, Path]) -> list[dict[str, object]]:
     """A row per model: mIoU per sequence, mean and std over the flight heights, and the RAI of that mean
-    against the first model's (the paper's "mean RAI": 0.599 vs 0.496 -> +20.8 %), as `g2a.paper` does."""
-    results = {name: miou_by_sequence(read_eval_csv(path)) for name, path in evals.items()}
-    baseline_name = next(iter(results))
-    baseline = results[baseline_name]
-    table = []
-    for name, values in results.items():
+    against the first model's (the paper's "mean RAI": 0.599 vs 0.496 -> +20.8 %), from `g2a.paper`'s main
+    table of one seed (one place for the means and the RAI)."""
+    from g2a.paper import main_table_of, read_scores
+
+    scores = {name: read_scores([path]) for name, path in evals.items()}
+    reference = next(iter(scores))
+    table: list[dict[str, object]] = []
+    for (name, s), main_row in zip(scores.items(), main_table_of(scores, reference), strict=True):
         row: dict[str, object] = {"model": name}
-        flight = [m for h, m in values.values() if not math.isnan(h)]
-        row.update({seq: m for seq, (_, m) in values.items()})
-        mean = row["mean"] = float(np.mean(flight))
-        row["std"] = float(np.std(flight))
-        reference = [m for s, (h, m) in baseline.items() if not math.isnan(h)]
-        row[f"rai_vs_{baseline_name}"] = rai(mean, float(np.mean(reference)))
+        row.update({sequence: float(m) for sequence, m in zip(s.sequences, s.miou[0], strict=True)})
+        row.update({"mean": main_row["mean"], "std": main_row["std_over_heights"],
+                    f"rai_vs_{reference}": main_row["rai_mean"]})
         table.append(row)
     return table
 
@@ -67,24 +57,3 @@ def markdown_table(table: list[dict[str, object]]) -> str:
         cells = [f"{v:.3f}" if isinstance(v, float) else str(v) for v in (row.get(c, "") for c in columns)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
-
-
-def plot_miou_vs_height(evals: dict[str, Path], out: Path) -> None:
-    """One line per model: mIoU of each flight height (the random-height test sequence is left out)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    figure, axis = plt.subplots(figsize=(6, 4), dpi=120)
-    for name, path in evals.items():
-        points = sorted((h, m) for h, m in miou_by_sequence(read_eval_csv(path)).values() if not math.isnan(h))
-        axis.plot([p[0] for p in points], [p[1] for p in points], marker="o", label=name)
-    axis.set_xlabel("flight height (m)")
-    axis.set_ylabel("mIoU")
-    axis.grid(alpha=0.3)
-    axis.legend()
-    figure.tight_layout()
-    with atomic_path(out) as tmp:
-        figure.savefig(tmp, format="png")
-    plt.close(figure)

@@ -323,3 +323,20 @@ def test_tables_round_once_in_markdown_and_to_six_decimals_in_csv(tmp_path: Path
     assert markdown_table(table).splitlines()[2].startswith("| Ground-only | 1 | 0.394 |")
     write_table(tmp_path / "table.csv", table)
     assert (tmp_path / "table.csv").read_text().splitlines()[1].startswith("Ground-only,1,0.394466,0.0,")
+
+
+def test_plot_writes_the_summary_and_the_height_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """`g2a plot` (make run's report): CSV, Markdown and PNG, the columns in height order, the test one last."""
+    from PIL import Image
+
+    go = write_eval(tmp_path / "go.csv", {3: 0.4, 2: 0.5}, test=0.1)
+    ours = write_eval(tmp_path / "ours.csv", {3: 0.6, 2: 0.5}, test=0.9)
+    out = {name: tmp_path / f"summary.{name}" for name in ("csv", "md", "png")}
+    assert main(["plot", "--eval", f"Ground-only={go}", "--eval", f"Ours={ours}", "--plot", str(out["png"]),
+                 "--table", str(out["csv"]), "--markdown", str(out["md"])]) == 0
+    header = out["csv"].read_text().splitlines()[0]
+    assert header == "model,uav02,uav03,test,mean,std,rai_vs_Ground-only"
+    assert out["md"].read_text() == capsys.readouterr().out and "| Ours | 0.500 | 0.600 | 0.900 | 0.550 |" in \
+        out["md"].read_text()
+    with Image.open(out["png"]) as image:
+        assert image.format == "PNG" and min(image.size) > 100
