@@ -227,7 +227,8 @@ def _qualitative(args: argparse.Namespace) -> int:
     models = {name: Path(p) for name, p in _pairs(args.model, "--model")}
     stores = [(label, Path(p)) for label, p in _pairs(args.store, "--store")]
     qualitative_figure(models, stores, spec.palette, spec.ignore_index, Path(args.plot), args.frames, device)
-    print(f"wrote {args.plot}")
+    columns = ", ".join(["image", "ground truth", *models])
+    print(f"wrote {args.plot}: {len(stores)} store(s) x {args.frames} frame(s), columns: {columns}")
     return 0
 
 

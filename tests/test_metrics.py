@@ -125,7 +125,14 @@ def test_dataset_level_miou_differs_from_per_image_mean():
     acc.update(p2, t2)
     expected = brute_force_iou(np.concatenate([p1.ravel(), p2.ravel()]),
                                np.concatenate([t1.ravel(), t2.ravel()]), 2, IGNORE)
-    assert mean_iou(acc.matrix) == pytest.approx(np.nanmean(expected))
+    assert mean_iou(acc.matrix) == pytest.approx(np.nanmean(expected)) == pytest.approx(0.1)
+    per_image = []
+    for p, t in ((p1, t1), (p2, t2)):
+        one = ConfusionMatrix(2, IGNORE)
+        one.update(p, t)
+        per_image.append(mean_iou(one.matrix))
+    assert np.mean(per_image) == pytest.approx((1 + 1 / 18) / 2)  # what a per-image average would report
+    assert mean_iou(acc.matrix) < np.mean(per_image) - 0.4
 
 
 def test_out_of_range_labels_are_reported():
@@ -140,7 +147,7 @@ def test_out_of_range_labels_are_reported():
 def test_rai_and_mean_std():
     assert rai(0.55, 0.5) == pytest.approx(0.1)
     assert rai(0.4, 0.5) == pytest.approx(-0.2)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="undefined for a baseline accuracy of 0"):
         rai(0.3, 0.0)
     mean, std = mean_std_over_heights([0.2, 0.4])
     assert mean == pytest.approx(0.3) and std == pytest.approx(0.1)  # population std (ddof=0)

@@ -120,9 +120,9 @@ def test_apply_mask_mixes_other_maps_and_checks_shapes():
     mask = torch.tensor([[[True, False]]])
     conf = apply_mask(mask, torch.tensor([[[0.9, 0.8]]]), torch.tensor([[[0.1, 0.2]]]))
     assert torch.equal(conf, torch.tensor([[[0.9, 0.2]]]))
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="does not fit"):
         apply_mask(mask, torch.zeros(1, 1, 3), torch.zeros(1, 1, 3))
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="do not match labels"):
         mixview(torch.zeros(1, 3, 4, 4), torch.zeros(1, 4, 5, dtype=torch.long), torch.zeros(1, 3, 4, 4),
                 torch.zeros(1, 4, 4, dtype=torch.long), IGNORE, generator())
 

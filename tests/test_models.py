@@ -262,7 +262,7 @@ def test_foreign_tensor_files_and_bad_provenance_are_refused(model, tmp_path):
     bad = dict(provenance(), g2a_kind="frame_store")
     with pytest.raises(G2AError, match="g2a_kind"):
         save_checkpoint(tmp_path / "x", model.state_dict(), bad)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="1 class names given for num_classes=3"):
         checkpoint_provenance(config={}, inputs={}, seed=0, num_classes=3, classes=["a"], dataset="d")
 
 
@@ -303,7 +303,7 @@ def test_set_threads_and_seed_everything():
         assert torch.get_num_threads() == 2
     finally:
         torch.set_num_threads(before)
-    with pytest.raises(ConfigError):
+    with pytest.raises(ConfigError, match="thread count must be >= 1"):
         set_threads(0)
     g1 = seed_everything(5)
     a = (torch.rand(3), torch.randint(0, 100, (3,), generator=g1))

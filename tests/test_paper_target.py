@@ -112,6 +112,8 @@ def test_claims_have_a_row_per_claim_with_its_verdict(paper: Path) -> None:
 def test_qualitative_figure_shows_every_method(paper: Path) -> None:
     with Image.open(paper / PAPER / "qualitative.png") as image:
         width, height = image.size
-    assert width > height  # six columns (image, truth, 4 methods) against three rows of 32x48 frames
+    # 1.9 inches a column at 120 dpi: six columns (image, truth, 4 methods); three rows of 32x48 frames
+    assert (width, height) == (round(1.9 * 6 * 120), round((1.9 * 32 / 48 * 3 + 0.4) * 120))
     log = (paper / "results/synth/logs/paper/qualitative.log").read_text()
-    assert "wrote" in log
+    assert "3 store(s) x 1 frame(s), columns: image, ground truth, Ground-only, Pseudo-Labeling, ClassMix, Ours" \
+        in log

@@ -72,7 +72,8 @@ class _ScaledFp32(Precision):
         return scaler
 
 
-def test_grad_scaler_state_resumes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_grad_scaler_state_resumes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                   capsys: pytest.CaptureFixture[str]) -> None:
     torch.set_num_threads(1)
     settings = StageSettings(**SETTINGS, unlabelled_loss="none")  # 6 iterations, state saved at 2 and 4
     plain = train_stage(_data(), settings, MODEL, _job(tmp_path, "plain"), CPU)
@@ -94,7 +95,10 @@ def test_grad_scaler_state_resumes(tmp_path: Path, monkeypatch: pytest.MonkeyPat
         train_stage(_data(), settings, MODEL, crashed, CPU)
     assert torch.load(crashed.state, weights_only=True)["scaler"]["scale"] == 2.0 ** (10 + 4)
     monkeypatch.setattr(stage_module, "save_state", real_save)
+    capsys.readouterr()
     resumed = train_stage(_data(), settings, MODEL, crashed, CPU)
+    # resumed at 4 (a restart would also end at 2^16), and 2 steps on from the saved 2^14, not from a fresh 2^10
+    assert "resuming crash.pt from iteration 4" in capsys.readouterr().out
     assert _ScaledFp32.made[-1].get_scale() == 2.0 ** (10 + 6), "the scale continues from the saved state"
 
     # power-of-two loss scaling is exact in fp32: the scaled path computes the plain path's weights

@@ -8,6 +8,7 @@ import shutil
 from pathlib import Path
 
 import h5py
+import numpy as np
 import pytest
 import torch
 import yaml
@@ -150,11 +151,21 @@ def test_confidence_threshold_turns_only_unsure_pixels_into_ignore(tmp_path: Pat
         with h5py.File(out) as handle:
             return handle["labels"][...], int(handle.attrs["ignore_index"])
 
+    from g2a.data.store import read_frame_store
+    from g2a.inference import model_from_checkpoint, predict_batches
+
     hard, ignore = labels(None)
     assert (hard != ignore).all()
-    assert (labels("0")[0] == hard).all()                  # every softmax maximum is above 0
-    assert (labels("1.01")[0] == ignore).all()             # and none above 1
-    some, _ = labels("0.5")
+    assert (labels("1.01")[0] == ignore).all()             # no softmax maximum is above 1
+    model, _ = model_from_checkpoint(n1, torch.device("cpu"))
+    images = read_frame_store(frames / "uav02.h5").images
+    confidence = np.concatenate([top for _, top in predict_batches(model, images, 8, torch.device("cpu"),
+                                                                   with_confidence=True)])
+    threshold = float(np.median(confidence))               # half of the pixels are unsure, whatever N_1 learnt
+    some, _ = labels(repr(threshold))
+    clear = np.abs(confidence - threshold) > 1e-5          # another batch size may move the last float bits
+    assert ((some == ignore) == (confidence < threshold))[clear].all()  # exactly the unsure pixels are ignored
+    assert 0 < (some == ignore).mean() < 1
     kept = some != ignore
     assert (some[kept] == hard[kept]).all()                # a kept pixel keeps its hard label
 

@@ -90,7 +90,7 @@ MODEL = ModelSettings(encoder="tu-mobilenetv3_small_100")
                                   {"unlabelled_loss": "mixview", "scale": (0.5, 1.0)}],
                          ids=["mixview", "classmix", "mixview-ema", "mixview-scale"])
 def test_resumed_stage_equals_uninterrupted_bitwise(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                                     loss: dict[str, str]) -> None:
+                                                     capsys: pytest.CaptureFixture[str], loss: dict[str, str]) -> None:
     torch.set_num_threads(1)
     settings = StageSettings(**SETTINGS, **loss)
     reference = train_stage(_data(), settings, MODEL, _job(tmp_path, "ref"), CPU)
@@ -110,7 +110,9 @@ def test_resumed_stage_equals_uninterrupted_bitwise(tmp_path: Path, monkeypatch:
         train_stage(_data(), settings, MODEL, crashed, CPU)
     assert crashed.state.is_file() and not crashed.checkpoint.exists()
     monkeypatch.setattr(stage_module, "save_state", real_save)
+    capsys.readouterr()
     resumed = train_stage(_data(), settings, MODEL, crashed, CPU)
+    assert "resuming crash.pt from iteration 4" in capsys.readouterr().out, "a restart would give the same bytes"
 
     ref_state, ref_meta = load_checkpoint(reference)
     new_state, new_meta = load_checkpoint(resumed)
@@ -128,9 +130,12 @@ def test_resumed_stage_equals_uninterrupted_bitwise(tmp_path: Path, monkeypatch:
     assert untimed[0] == untimed[1], "the resumed curve's losses equal the uninterrupted one's (images_per_s aside)"
 
 
-def test_a_state_saved_by_other_training_code_is_not_resumed(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                                             capsys: pytest.CaptureFixture[str]) -> None:
-    """g2a's training sources are part of the run key: edited code after a kill trains the stage anew."""
+@pytest.mark.parametrize("change", ["code", "settings"])
+def test_a_state_of_other_training_code_or_settings_is_not_resumed(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                                   capsys: pytest.CaptureFixture[str],
+                                                                   change: str) -> None:
+    """g2a's training sources and the stage's settings are part of the run key: after a kill, edited code or
+    another learning rate trains the stage anew rather than resuming the saved state."""
     torch.set_num_threads(1)
     settings = StageSettings(**SETTINGS, unlabelled_loss="mixview")
     crashed = _job(tmp_path, "crash")
@@ -146,7 +151,10 @@ def test_a_state_saved_by_other_training_code_is_not_resumed(tmp_path: Path, mon
     monkeypatch.setattr(stage_module, "save_state", real_save)
     assert crashed.state.is_file()
     key = stage_module.run_key(settings, MODEL, crashed.provenance)
-    monkeypatch.setattr(stage_module, "source_hash", lambda kind: f"edited {kind} sources")
+    if change == "code":
+        monkeypatch.setattr(stage_module, "source_hash", lambda kind: f"edited {kind} sources")
+    else:
+        settings = StageSettings(**{**SETTINGS, "lr": 0.02}, unlabelled_loss="mixview")
     assert stage_module.run_key(settings, MODEL, crashed.provenance) != key
     capsys.readouterr()
     train_stage(_data(), settings, MODEL, crashed, CPU)
@@ -183,7 +191,7 @@ def test_mixview_labels_come_from_the_chosen_predictor(tmp_path: Path, monkeypat
         assert not any(p.requires_grad for p in updated[0].parameters())
 
 
-def test_state_of_other_settings_is_not_resumed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_unreadable_state_is_not_resumed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     torch.set_num_threads(1)
     job = _job(tmp_path, "n")
     job.state.write_bytes(b"not a state")

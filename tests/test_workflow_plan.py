@@ -124,9 +124,10 @@ def test_without_nearest_neighbour_psi_stops_below_the_current_height(tmp_path: 
 
 
 def test_ablation_settings_apply_from_stage_two(tmp_path: Path) -> None:
-    chain = _ablation(tmp_path, (1, 2, 3), train={"unlabelled_loss": "none"})
-    config = {"train": {"unlabelled_loss": "mixview"}}
-    assert chain.settings(config, 2)["unlabelled_loss"] == "none"
+    chain = _ablation(tmp_path, (1, 2, 3), train={"unlabelled_loss": "none", "lr": 0.5})
+    config = {"train": {"unlabelled_loss": "mixview", "lr": 0.05}}
+    assert chain.settings(config, 2)["unlabelled_loss"] == "none" and chain.settings(config, 3)["lr"] == 0.5
+    assert chain.settings(config, 1)["lr"] == 0.05, "N_1 is shared by every chain: no ablation changes it"
     assert chain.settings(config, 1)["unlabelled_loss"] == "none"  # N_1 is supervised anyway
     with pytest.raises(ConfigError, match="no ablation 'nope'"):
         Chain.from_config(chain.spec, Path("results"), {"ablations": {}}, "ablations/nope")
