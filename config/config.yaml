@@ -38,7 +38,8 @@ datasets:
       frames_per_height: 200
       test_frames: 200
       resolution: [96, 160]   # rendered size (H, W)
-      workers: 2
+      workers: 2          # processes of a standalone `g2a synth`; in the workflow `threads.synth` decides (any count
+                          # writes the same bytes)
 
   airsim:                 # AirSim-Drone (Hu et al.): put it at data/airsim (README, "Data")
     layout: airsim

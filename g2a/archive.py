@@ -49,7 +49,8 @@ def kept_files(results: Path) -> Iterator[Path]:
     for dataset in _datasets(results):
         found: set[Path] = set()
         for pattern in KEPT:
-            found.update(p for p in dataset.glob(pattern) if p.is_file() and "logs" not in p.parts)
+            found.update(p for p in dataset.glob(pattern)
+                         if p.is_file() and "logs" not in p.relative_to(dataset).parts)  # not the jobs' logs
         yield from sorted(found)
 
 

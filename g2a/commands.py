@@ -95,8 +95,10 @@ def run_inspect(args: argparse.Namespace) -> int:
     report = inspect_dataset(spec, montage)
     print(format_report(report))
     if args.json_path:
-        Path(args.json_path).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json_path).write_text(json.dumps(report, indent=2))
+        from g2a.io import atomic_path
+
+        with atomic_path(args.json_path) as tmp:
+            tmp.write_text(json.dumps(report, indent=2))
     return 0
 
 

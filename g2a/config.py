@@ -92,12 +92,30 @@ def check_train_sections(config: dict[str, Any], source: str | Path = "config") 
     that each settings check (g2a.train.settings) runs before any job and its error names the section's key."""
     from g2a.train.settings import stage_settings
 
+    for key, why in fixed_settings(config):
+        raise ConfigError(f"invalid config key {key}: {why}", path=source, fix=f"remove {key}")
     for key, settings in effective_train_sections(config):
         try:
             stage_settings(settings)
         except ConfigError as error:
             message = re.sub(r"\btrain\.", f"{key}.", error.message)
             raise ConfigError(f"invalid config: {message}", path=source, fix=error.fix) from None
+
+
+def fixed_settings(config: dict[str, Any]) -> list[tuple[str, str]]:
+    """(key, why) of every setting the config gives where the method fixes it, so it would do nothing (or, for a
+    baseline's warm start, fail in its job): N_1's loss and start, a baseline's loss and start."""
+    fixed = [(f"stages.1.{key}", f"N_1 (Ground-only) trains {what}")
+             for key, what in (("unlabelled_loss", "supervised, on height 1's labels alone"), ("init", "from scratch"))
+             if key in ((config.get("stages") or {}).get("1") or {})]
+    baselines = config.get("baselines") or {}
+    for section in ("train", "pseudo_labeling", "classmix", "oracle"):
+        given = baselines.get(section) or {}
+        if "unlabelled_loss" in given:
+            fixed.append((f"baselines.{section}.unlabelled_loss", "each baseline's method fixes its loss"))
+        if given.get("init", "scratch") != "scratch":
+            fixed.append((f"baselines.{section}.init", "the baselines train from scratch, as in the paper"))
+    return fixed
 
 
 def effective_train_sections(config: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:

@@ -28,6 +28,13 @@ def is_no_space(error: BaseException) -> bool:
     return isinstance(error, OSError | RuntimeError) and any(marker in text for marker in _NO_SPACE_TEXTS)
 
 
+def _umask() -> int:
+    """The process's umask (read by setting it, then set back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 @contextlib.contextmanager
 def atomic_path(final: str | Path) -> Iterator[Path]:
     """Yield a temporary path beside `final`; on success fsync and rename it to `final`, else delete it.
@@ -44,6 +51,7 @@ def atomic_path(final: str | Path) -> Iterator[Path]:
         yield tmp
         with open(tmp, "rb+") as handle:
             os.fsync(handle.fileno())
+        tmp.chmod(0o666 & ~_umask())  # mkstemp makes it 0600: give it the mode a plain open() would
         os.replace(tmp, final)
     except BaseException as error:
         tmp.unlink(missing_ok=True)

@@ -15,6 +15,21 @@ KINDS = ("main", "generalisation", "adaptability", "progression", "ablations", "
          "index")
 
 
+TABLE_OUTPUTS = {"csv", "markdown", "plot"}
+# the options each kind reads (all share one parser): any other given is refused rather than ignored
+KIND_OPTIONS = {
+    "main": {"run", "reference"} | TABLE_OUTPUTS,
+    "generalisation": {"run", "reference"} | TABLE_OUTPUTS,
+    "ablations": {"run", "reference"} | TABLE_OUTPUTS,
+    "adaptability": {"curve"} | TABLE_OUTPUTS,
+    "progression": {"stage"} | TABLE_OUTPUTS,
+    "per-class": {"eval", "shares"} | TABLE_OUTPUTS,
+    "claims": {"run", "ablation", "interval", "without", "against", "parts_from_config", "paper"} | TABLE_OUTPUTS,
+    "qualitative": {"model", "store", "dataset", "frames", "threads", "device", "plot"},
+    "index": {"section", "markdown"},
+}
+
+
 def _pairs(texts: list[str], what: str) -> list[tuple[str, str]]:
     """'NAME=VALUE' arguments as (name, value), in the order given."""
     pairs = []
@@ -71,13 +86,27 @@ def register_paper(sub: argparse._SubParsersAction, add_config: AddConfig) -> No
     p.add_argument("--csv", help="table to write")
     p.add_argument("--markdown", help="Markdown table to write")
     p.add_argument("--plot", help="PNG to write")
-    p.set_defaults(func=run_paper)
+    kind_options = set().union(*KIND_OPTIONS.values())
+    p.set_defaults(func=run_paper, kind_option_defaults={action.dest: action.default for action in p._actions
+                                                         if action.dest in kind_options})
+
+
+def check_kind_options(args: argparse.Namespace, parser_defaults: dict[str, object]) -> None:
+    """G2AError for an option given to a kind that does not read it (e.g. --reference to claims)."""
+    ignored = [name for name, default in parser_defaults.items()
+               if name not in KIND_OPTIONS[args.kind] and getattr(args, name) != default]
+    if ignored:
+        flags = ", ".join(f"--{name.replace('_', '-')}" for name in ignored)
+        raise G2AError(f"`g2a paper {args.kind}` does not read {flags}",
+                       fix=f"leave {'it' if len(ignored) == 1 else 'them'} out (see `g2a paper --help` for what "
+                           f"each kind reads)")
 
 
 def run_paper(args: argparse.Namespace) -> int:
     from g2a.io import atomic_path
     from g2a.report import markdown_table, write_table
 
+    check_kind_options(args, args.kind_option_defaults)
     if args.kind == "qualitative":
         return _qualitative(args)
     if args.kind == "index":

@@ -36,6 +36,14 @@ def read_record(path: Path) -> Record:
     """The provenance an output file records (frame store, label shard, checkpoint or eval CSV)."""
     if not path.is_file():
         raise G2AError("file not found", path=path)
+    try:
+        return _read_record(path)
+    except (OSError, UnicodeDecodeError, ValueError, KeyError) as error:  # json's errors are ValueErrors
+        raise G2AError(f"cannot read its provenance ({type(error).__name__}: {error})", path=path,
+                       fix="it is damaged or not a g2a output: delete it and let snakemake rebuild it") from None
+
+
+def _read_record(path: Path) -> Record:
     if path.suffix == ".h5":
         attrs = _h5_attrs(path)
         if attrs.get("g2a_kind") == "frame_store":

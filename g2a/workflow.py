@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from g2a.data.layouts import csv_path
 from g2a.data.spec import DatasetSpec, HeightSpec
 from g2a.errors import ConfigError
 
@@ -271,9 +272,24 @@ def prepare_params(spec: DatasetSpec, list_name: str) -> dict[str, Any]:
             "list": dataclasses.asdict(lists[list_name])}
 
 
+def frame_list_csvs(spec: DatasetSpec, list_name: str | None = None) -> list[Path]:
+    """The CSV files of a data set's frame lists (or of one), those that exist: a `prepare` job's inputs, so an
+    edited list of your own data re-prepares its store (a missing one is `prepare`'s error to name)."""
+    lists = [fl for fl in spec.frame_lists() if list_name is None or fl.name == list_name]
+    return [path for path in (csv_path(spec, fl) for fl in lists) if path.is_file()]
+
+
 def synth_params(entry: Mapping[str, Any]) -> dict[str, Any]:
     """The `synth:` options that decide the generated data (not `workers`: any count writes the same bytes)."""
     return {key: value for key, value in entry.get("synth", {}).items() if key != "workers"}
+
+
+def training_params(settings: dict[str, Any], model: dict[str, Any] | None) -> dict[str, Any]:
+    """A training job's hyperparameters as one param (Snakemake compares it as a whole, so swapped values are
+    noticed): the settings that decide what it computes (`StageSettings.decisive_dict`) and the model."""
+    from g2a.train.settings import stage_settings
+
+    return {"train": stage_settings(settings).decisive_dict(), "model": model or {}}
 
 
 def stage_settings_dict(config: dict[str, Any], i: int) -> dict[str, Any]:

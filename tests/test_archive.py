@@ -68,6 +68,13 @@ def test_archive_keeps_scores_times_tables_and_checkpoint_provenance(tmp_path: P
     assert record["g2a_version"].startswith("0.")
 
 
+def test_a_results_folder_below_a_folder_named_logs_is_archived(tmp_path: Path) -> None:
+    """Only the jobs' own logs/ folder is left out, not a path that happens to pass through one."""
+    results = fake_results(tmp_path / "logs" / "run")
+    assert len(archive_results(results, tmp_path / "archive").copied) == 6
+    assert "results/synth/logs/eval_N1.csv" not in listing(tmp_path / "archive")
+
+
 def test_archive_merges_runs_and_skips_what_it_holds(tmp_path: Path) -> None:
     archive = tmp_path / "archive"
     archive_results(fake_results(tmp_path / "seed0"), archive)

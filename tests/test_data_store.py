@@ -207,3 +207,22 @@ def test_verify_detects_changed_content(tmp_path: Path) -> None:
         handle["labels"][0, 0, 0] = (int(labels[0, 0, 0]) + 1) % 9
     read_frame_store(path)  # the structure is fine
     assert "does not match its content_sha256" in _message(lambda p: read_frame_store(p, verify=True), path)
+
+
+def test_outputs_are_readable_by_others_as_the_umask_allows(tmp_path: Path) -> None:
+    """atomic_path's temporary file is private (mkstemp's 0600); the renamed output has a plain open()'s mode."""
+    import os
+
+    from g2a.io import atomic_path
+
+    before = os.umask(0o027)
+    try:
+        with atomic_path(tmp_path / "group.txt") as tmp:
+            tmp.write_text("x")
+        os.umask(0o022)
+        with atomic_path(tmp_path / "world.txt") as tmp:
+            tmp.write_text("x")
+    finally:
+        os.umask(before)
+    assert (tmp_path / "group.txt").stat().st_mode & 0o777 == 0o640
+    assert (tmp_path / "world.txt").stat().st_mode & 0o777 == 0o644

@@ -18,6 +18,7 @@ import json
 import os
 import pickle
 import random
+import re
 import resource
 import shlex
 import shutil
@@ -301,6 +302,8 @@ BAD_CONFIGS = {  # name: (top-level changes, key the error must name, target)
     "reversed scale range": ({"variants": {"zoom": {"train": {"scale": [1.0, 0.5]}}}}, "variants.zoom.train.scale",
                              None),
     "misspelt threads kind": ({"threads": {"trian": 1}}, "trian", None),
+    "N_1 given a MixView loss": ({"stages": {"1": {"iterations": 4, "unlabelled_loss": "mixview"}}},
+                                 "stages.1.unlabelled_loss", None),
     "synthetic data outside data/<name>": ({"datasets": _datasets_with(root="data/elsewhere")},
                                           "datasets.synth.root", None),
     "unknown default data set": ({"default_datasets": ["nosuch"]}, "default_datasets", None),
@@ -325,6 +328,18 @@ def test_each_train_section_is_checked_as_the_jobs_it_configures_would_build_it(
         check_config({**base, "stages": {"3": {"batch_unlabelled": 0}}})
     with pytest.raises(ConfigError, match=r"baselines\.train\.lr must be positive"):
         check_config({**base, "baselines": {**base.get("baselines", {}), "train": {"lr": 0}}})
+
+
+def test_settings_the_method_fixes_are_refused_by_key() -> None:
+    """N_1's loss and start and a baseline's are the method's: giving them would do nothing (or fail later)."""
+    base = base_config()
+    for changes, key in (({"stages": {"1": {"init": "warm"}}}, "stages.1.init"),
+                         ({"baselines": {"classmix": {"unlabelled_loss": "none"}}},
+                          "baselines.classmix.unlabelled_loss"),
+                         ({"baselines": {"train": {"init": "warm"}}}, "baselines.train.init")):
+        with pytest.raises(ConfigError, match=re.escape(key)):
+            check_config({**base, **changes})
+    check_config({**base, "stages": {"1": {"iterations": 8}}, "baselines": {"oracle": {"init": "scratch"}}})
 
 
 def test_every_common_encoder_is_known_to_smp_or_timm() -> None:

@@ -340,3 +340,16 @@ def test_plot_writes_the_summary_and_the_height_plot(tmp_path: Path, capsys: pyt
         out["md"].read_text()
     with Image.open(out["png"]) as image:
         assert image.format == "PNG" and min(image.size) > 100
+
+
+def test_an_option_the_kind_does_not_read_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """All kinds share one parser: --reference given to claims, or --csv to index, would silently do nothing."""
+    go = write_eval(tmp_path / "go.csv", {2: 0.5, 3: 0.4})
+    for args, flag in ((["progression", "--stage", f"1={go}", "--reference", "Ours"], "--reference"),
+                       (["index", "--section", f"t={go}", "--markdown", str(tmp_path / "i.md"), "--csv", "x.csv"],
+                        "--csv"),
+                       (["main", "--run", f"Ground-only={go}", "--frames", "3"], "--frames")):
+        capsys.readouterr()
+        assert main(["paper", *args]) == 2
+        assert f"does not read {flag}" in capsys.readouterr().err
+    assert main(["paper", "progression", "--stage", f"1={go}"]) == 0

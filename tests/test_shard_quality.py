@@ -65,7 +65,8 @@ def test_true_labels_as_a_shard_score_one_and_corrupted_ones_match_a_reference(t
     assert row["coverage"] < 1.0
 
 
-def test_the_cli_writes_rows_with_provenance_and_a_table_per_height(tmp_path: Path) -> None:
+def test_the_cli_writes_rows_with_provenance_and_a_table_per_height(tmp_path: Path,
+                                                                    capsys: pytest.CaptureFixture[str]) -> None:
     config, frames = _prepared(tmp_path)
     truth2, truth3 = (read_frame_store(frames / f"uav0{h}.h5").labels for h in (2, 3))
     wrong2 = (truth2 + 1) % 9  # N_1's labels of height 2: every pixel wrong
@@ -86,6 +87,10 @@ def test_the_cli_writes_rows_with_provenance_and_a_table_per_height(tmp_path: Pa
     assert "| N2 | 2 m | 0.000 | 1.000 | 1.000 | 1.000 | 0.000 |" in text  # N_2 corrected its teacher's labels
     assert "| N3 | 3 m | 1.000 | — | — | — | — |" in text  # the last height has no re-label
     assert text.splitlines()[-1] == "| all |  |  |  | 1.000 |  | 0.000 |"
+    capsys.readouterr()
+    assert main(["provenance", str(out)]) == 0  # the shards as recorded are the shards on disk
+    traced = capsys.readouterr().out
+    assert all(str(s) in traced for s in shards) and "CHANGED" not in traced and "missing" not in traced
 
 
 def test_a_shard_of_another_store_or_of_unlabelled_frames_is_refused(tmp_path: Path) -> None:

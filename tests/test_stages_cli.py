@@ -132,6 +132,19 @@ def test_checkpoint_of_another_dataset_is_refused_by_pseudolabel(tmp_path: Path,
     assert status == 2 and "13 classes instead of 9" in err
 
 
+def test_provenance_of_a_damaged_file_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A truncated HDF5 file or a CSV whose provenance line is not JSON: exit 2, the file named, no traceback."""
+    truncated = tmp_path / "store.h5"
+    truncated.write_bytes(b"\x89HDF\r\n\x1a\n" + b"\0" * 40)
+    bad_csv = tmp_path / "eval.csv"
+    bad_csv.write_text("# g2a provenance: {not json\nmodel,miou\n")
+    for path in (truncated, bad_csv):
+        capsys.readouterr()
+        assert main(["provenance", str(path)]) == 2
+        err = capsys.readouterr().err
+        assert str(path) in err and "cannot read its provenance" in err and "Traceback" not in err
+
+
 def test_provenance_flags_an_input_that_changed_since(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     _, frames, n1 = _frames_and_ground_model(tmp_path, iterations=1)
     shutil.copy(frames / "uav02.h5", frames / "car00.h5")  # the store is rebuilt from other images

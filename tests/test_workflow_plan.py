@@ -219,3 +219,39 @@ def test_a_frame_stores_param_holds_only_what_the_store_is_made_from(tmp_path: P
     with pytest.raises(ConfigError, match="no frame list 'uav09'"):
         prepare_params(dataset_spec(config, "fixture"), "uav09")
     assert synth_params({"synth": {"seed": 1, "workers": 4}}) == synth_params({"synth": {"seed": 1}}) == {"seed": 1}
+
+
+def test_a_prepare_job_reads_its_own_frame_lists_csv(tmp_path: Path) -> None:
+    """Your own data: the list's CSV is the job's input (an edit re-prepares the store); a missing CSV is left
+    to `prepare`, whose error names it and the fix."""
+    from fixtures import make_airsim_fixture
+
+    from g2a.workflow import frame_list_csvs
+
+    root = make_airsim_fixture(tmp_path / "airsim", heights=(1, 2, 3), frames=2, size=(12, 20))
+    config = fixture_config(root, "airsim", heights=(1, 2, 3))
+    spec = dataset_spec(config, "fixture")
+    (one,) = frame_list_csvs(spec, "uav02")
+    assert one.is_file() and one.name == "uav02.csv"
+    assert len(frame_list_csvs(spec)) == len(spec.frame_lists())
+    one.unlink()
+    assert frame_list_csvs(spec, "uav02") == []
+
+
+def test_a_training_jobs_param_holds_only_what_decides_its_weights() -> None:
+    """N_1 and the supervised baselines read no MixView or ClassMix setting: changing one retrains nothing."""
+    from g2a.workflow import training_params
+
+    base = {"iterations": 10, "unlabelled_loss": "none", "lr": 0.05}
+    supervised = training_params(base, {})
+    for unused in ({"ema_decay": 0.9}, {"mixview_teacher": "ema"}, {"batch_unlabelled": 2}, {"confidence": 0.5},
+                   {"checkpoint_every": 7}):
+        assert training_params({**base, **unused}, {}) == supervised, unused
+    assert training_params({**base, "lr": 0.01}, {}) != supervised
+    assert training_params(base, {"encoder": "x"}) != supervised
+    mixview = {**base, "unlabelled_loss": "mixview"}
+    assert training_params({**mixview, "ema_decay": 0.9}, {}) == training_params(mixview, {})  # online teacher
+    assert training_params({**mixview, "mixview_teacher": "ema", "ema_decay": 0.9}, {}) != \
+        training_params({**mixview, "mixview_teacher": "ema"}, {})
+    classmix = {**base, "unlabelled_loss": "classmix"}
+    assert training_params({**classmix, "confidence": 0.5}, {}) != training_params(classmix, {})

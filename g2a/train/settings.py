@@ -105,6 +105,19 @@ class StageSettings:
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
+    def decisive_dict(self) -> dict[str, Any]:
+        """The settings that decide what the stage computes: `to_dict` without those its unlabelled loss never
+        reads (a supervised stage has no unlabelled batch, teacher or ClassMix threshold) and without
+        `checkpoint_every` (a resumed stage equals an uninterrupted one), so changing them retrains nothing."""
+        unused = {"checkpoint_every"}
+        if not self.uses_unlabelled:
+            unused |= {"batch_unlabelled", "mixview_teacher", "ema_decay", "confidence"}
+        elif self.uses_mixview:
+            unused |= {"confidence"} | (set() if self.uses_teacher else {"ema_decay"})
+        else:  # ClassMix: its own EMA teacher and confidence weight
+            unused |= {"mixview_teacher"}
+        return {key: value for key, value in self.to_dict().items() if key not in unused}
+
 
 def _build(cls: type, values: dict[str, Any], where: str) -> Any:
     names = {f.name for f in dataclasses.fields(cls)}

@@ -45,8 +45,8 @@ rule train_baseline:
         method="pseudo_labeling|classmix|oracle",
     params:
         config=CONFIG_FILE,
-        hyperparameters=lambda wc: {"train": baseline_settings_dict(config, wc.method, replica_chain(wc).seed),
-                                    "model": config.get("model", {})},
+        hyperparameters=lambda wc: training_params(baseline_settings_dict(config, wc.method, replica_chain(wc).seed),
+                                                   config.get("model", {})),
         settings_json=lambda wc: json.dumps(baseline_settings_dict(config, wc.method, replica_chain(wc).seed)),
         launcher=lambda wc: train_launcher(baseline_settings_dict(config, wc.method, replica_chain(wc).seed)),
         labelled=lambda wc: " ".join(f"--labelled {s}" + (f"={x}" if x else "")

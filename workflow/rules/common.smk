@@ -10,10 +10,12 @@ from g2a.workflow import (
     Chain,
     PaperPlan,
     baseline_settings_dict,
+    frame_list_csvs,
     freeze_config,
     prepare_params,
     pseudolabel_args,
     synth_params,
+    training_params,
     train_launcher,
 )
 from g2a.provenance import source_hash
@@ -84,12 +86,14 @@ def check_raw_data(wildcards):
             "github.com/FreeformRobotics/Progressive-Self-Distillation-for-Ground-to-Aerial-Perception-Knowledge-Transfer), "
             "or run the synthetic default instead: snakemake --cores 2 results/synth/eval_N10.csv"
         )
-    return []
+    # your own data: the frame lists' CSVs (of the one list a prepare job makes), so an edited list reruns it
+    list_name = getattr(wildcards, "frame_list", None)
+    return [str(path) for path in frame_list_csvs(dataset_spec(config, wildcards.dataset), list_name)]
 
 
 def train_hyperparameters(wildcards, i):
-    """One dict param: Snakemake compares it as a whole, so swapped values are noticed."""
-    return {"train": chain_of(wildcards).settings(config, i), "model": config.get("model", {})}
+    """Stage i's settings and model as one param (g2a.workflow.training_params)."""
+    return training_params(chain_of(wildcards).settings(config, i), config.get("model", {}))
 
 
 def warm_start(wildcards, i):

@@ -10,6 +10,7 @@ rule inspect:
         summary="results/{dataset}/inspect/summary.json",
     params:
         config=CONFIG_FILE,
+        dataset=lambda wc: {key: value for key, value in config["datasets"][wc.dataset].items() if key != "synth"},
         code=source_hash("prepare"),
     log:
         "results/{dataset}/logs/inspect.log",
