@@ -105,3 +105,19 @@ def test_labelling_views_parse_and_tabulate() -> None:
     text = views.markdown([("N1.pt", "uav03.h5", "1+flip", 0.51234, np.array([0.5, 0.25]))], ["Road", "Car"])
     assert text.splitlines()[0] == "| checkpoint | frames | view | mIoU | Road | Car |"
     assert text.splitlines()[2] == "| `N1.pt` | `uav03.h5` | `1+flip` | 0.512 | 0.50 | 0.25 |"
+
+
+def test_same_results_names_the_first_cell_that_moved(tmp_path: Path) -> None:
+    """benchmarks/same_results.py: provenance lines aside, equal rows are `same`; one changed score is named."""
+    same_results = load("same_results")
+    header = "model,sequence,height,miou\n"
+    for run, miou, version in (("old", "0.512345", "a"), ("new", "0.512346", "b")):
+        folder = tmp_path / run / "results/synth"
+        folder.mkdir(parents=True)
+        (folder / "eval_N1.csv").write_text(f'# g2a provenance: {{"g2a_version": "{version}"}}\n{header}'
+                                            "N1,uav02,2.0,0.400000\n")
+        (folder / "eval_N4.csv").write_text(f"{header}N4,uav02,2.0,0.500000\nN4,uav03,3.0,{miou}\n")
+    verdicts = same_results.compare(tmp_path / "old", tmp_path / "new",
+                                    ["results/synth/eval_N1.csv", "results/synth/eval_N4.csv"])
+    assert verdicts[0] == ("results/synth/eval_N1.csv", "same", "1 rows, every cell")
+    assert verdicts[1] == ("results/synth/eval_N4.csv", "DIFFERS", "row 1 (uav03), miou: 0.512345 against 0.512346")
