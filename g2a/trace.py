@@ -1,4 +1,6 @@
-"""`g2a provenance FILE`: what made an output, back to the raw data, with a check of every recorded hash."""
+"""`g2a provenance FILE`: what made an output, back to the raw data, each input's recorded hash checked against
+the file now (a checkpoint's or CSV's bytes; an HDF5 store's or shard's content hash as the file records it,
+which `read_frame_store(verify=True)` recomputes)."""
 
 from __future__ import annotations
 
