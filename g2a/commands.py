@@ -169,6 +169,19 @@ def _settings_json(text: str) -> dict[str, Any]:
     return settings
 
 
+def _check_same_network(provenance: dict[str, Any], model: ModelSettings, path: str) -> None:
+    """StaleInputError unless the checkpoint to start from has the network `model:` builds (its weights load)."""
+    from g2a.errors import StaleInputError
+
+    trained = json.loads(provenance.get("config_json", "{}")).get("model", {})
+    keys = ("encoder", "output_stride", "decoder_channels")
+    differ = [f"{key} {trained[key]!r} (model: {getattr(model, key)!r})" for key in keys
+              if key in trained and trained[key] != getattr(model, key)]
+    if differ:
+        raise StaleInputError(f"the checkpoint to start from has another network: {', '.join(differ)}", path=path,
+                              fix="retrain it with the current `model:` (snakemake does), or set `model:` to its")
+
+
 def _train(args: argparse.Namespace, config: dict, settings: StageSettings, model: ModelSettings,
            device: torch.device, world: World) -> None:
     from g2a.models import check_compatible, load_checkpoint
@@ -179,12 +192,15 @@ def _train(args: argparse.Namespace, config: dict, settings: StageSettings, mode
                          parse_producers(args.producer))
     dataset = config["datasets"].get(assembled.dataset, {})
     init_state = None
-    if args.init:
-        from g2a.io import sha256_file
+    from g2a.io import sha256_file
 
+    if model.weights_file and Path(model.weights_file).is_file():  # an input (a missing one is build's error)
+        assembled.inputs[str(model.weights_file)] = sha256_file(model.weights_file)
+    if args.init:
         init_state, init_provenance = load_checkpoint(Path(args.init))
         check_compatible(init_provenance, num_classes=assembled.data.num_classes, dataset=assembled.dataset,
                          classes=dataset.get("classes"), path=args.init)
+        _check_same_network(init_provenance, model, args.init)
         assembled.inputs[str(args.init)] = sha256_file(args.init)
     out = Path(args.out)
     job = StageJob(

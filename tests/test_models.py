@@ -148,6 +148,25 @@ def test_weights_file_raw_timm_backbone_ignores_classifier(tmp_path):
         assert torch.equal(value, backbone.state_dict()[key]), key
 
 
+def test_weights_file_of_a_classification_network_loads_its_backbone_into_smps_encoder(tmp_path):
+    """torchvision's resnet .pth (conv1 … layer4 and the fc classifier), as users bring ImageNet weights offline:
+    smp's resnet encoder has no fc, so the classifier is ignored and every encoder tensor loaded."""
+    fresh = build_model(9, encoder="resnet18")
+    network = {key: torch.randn_like(value) if value.is_floating_point() else value
+               for key, value in fresh.encoder.state_dict().items()}
+    network |= {"fc.weight": torch.zeros(1000, 512), "fc.bias": torch.zeros(1000)}
+    torch.save(network, tmp_path / "resnet18-imagenet.pth")
+    report = load_weights(fresh, tmp_path / "resnet18-imagenet.pth")
+    assert report.kind == "classification network" and set(report.ignored) == {"fc.weight", "fc.bias"}
+    assert report.loaded == len(network) - 2
+    for key, value in fresh.encoder.state_dict().items():
+        assert torch.equal(value, network[key]), key
+    network["layer9.weight"] = torch.zeros(1)  # not a classifier: still refused
+    torch.save(network, tmp_path / "other.pth")
+    with pytest.raises(ConfigError, match="layer9.weight"):
+        load_weights(build_model(9, encoder="resnet18"), tmp_path / "other.pth")
+
+
 def test_head_of_other_class_count_is_skipped_and_reported(model, tmp_path):
     other = build_model(13)
     torch.save(other.state_dict(), tmp_path / "thirteen.pth")

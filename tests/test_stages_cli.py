@@ -15,6 +15,7 @@ import yaml
 from fixtures import fixture_config, make_airs_fixture, make_airsim_fixture, write_config
 
 from g2a.cli import main
+from g2a.io import sha256_file
 from g2a.models import load_checkpoint
 
 TRAIN = {"iterations": 3, "batch_labelled": 2, "batch_unlabelled": 2, "checkpoint_every": 2}
@@ -236,3 +237,37 @@ def test_train_refuses_what_it_cannot_run_with_a_fix_and_index_1_is_ground_only(
     _, provenance = load_checkpoint(tmp_path / "N.pt")
     trained = json.loads(provenance["config_json"])["train"]
     assert trained["init"] == "scratch" and trained["unlabelled_loss"] == "none"
+
+
+def test_a_weights_file_is_an_input_of_the_checkpoint(tmp_path: Path) -> None:
+    """model.weights_file's bytes are recorded like any input, so `g2a provenance` sees it replaced."""
+    from g2a.models import build_model
+
+    config_path = _config(tmp_path)
+    frames = tmp_path / "frames"
+    _run("prepare", "--config", str(config_path), "--dataset", "fixture", "--out", str(frames))
+    weights = tmp_path / "start.pth"
+    torch.save(build_model(9).state_dict(), weights)
+    config = yaml.safe_load(config_path.read_text())
+    config["model"] = {**config.get("model", {}), "weights_file": str(weights)}
+    config_path.write_text(yaml.safe_dump(config))
+    n1 = tmp_path / "N1.pt"
+    _run("train", "--config", str(config_path), "--threads", "1", "--no-progress", "--stage", "N1", "--index", "1",
+         "--labelled", str(frames / "car00.h5"), "--out", str(n1))
+    inputs = json.loads(load_checkpoint(n1)[1]["inputs_json"])
+    assert inputs[str(weights)] == sha256_file(weights)
+
+
+def test_a_warm_start_from_another_network_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """N_1 trained with one encoder, `model:` since changed: --init names the checkpoint and the difference."""
+    common, frames, n1 = _frames_and_ground_model(tmp_path, iterations=1)
+    config_path = Path(common[common.index("--config") + 1])
+    config = yaml.safe_load(config_path.read_text())
+    config["model"] = {**config.get("model", {}), "decoder_channels": 64}
+    config_path.write_text(yaml.safe_dump(config))
+    capsys.readouterr()
+    assert main(["train", *common, "--stage", "N2", "--labelled", str(frames / "car00.h5"), "--init", str(n1),
+                 "--settings", json.dumps({"init": "warm", "unlabelled_loss": "none"}),
+                 "--out", str(tmp_path / "N2.pt")]) == 2
+    err = capsys.readouterr().err
+    assert str(n1) in err and "decoder_channels 256 (model: 64)" in err and "Traceback" not in err

@@ -176,6 +176,19 @@ def test_failure_leaves_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_full_disk_while_rendering_is_one_clear_error_and_leaves_nothing(tmp_path: Path,
+                                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+    def disk_full(task: synth_writer.Task) -> None:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(synth_writer, "render_task", disk_full)
+    root = tmp_path / "data"
+    with pytest.raises(DataError, match="No space left on device") as caught:
+        generate(root, synth_spec(root), tiny(frames=1, test_frames=0), progress=False)
+    assert caught.value.path == root and "free disk space" in str(caught.value)
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_rejects_other_classes(tmp_path: Path) -> None:
     spec = synth_spec(tmp_path / "data")
     other = DatasetSpec(**{**spec.__dict__, "classes": spec.classes[::-1]})

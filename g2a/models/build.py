@@ -127,6 +127,11 @@ class WeightsReport:
         return text
 
 
+# the classifier of an ImageNet network, which smp's encoders delete (resnet: fc, mobilenet: classifier,
+# efficientnet: _fc, timm: head / classifier / last_linear): a file of the whole network loads into the encoder
+CLASSIFIER_PREFIXES = ("fc.", "classifier.", "_fc.", "head.", "last_linear.")
+
+
 def _names(keys: list[str] | tuple[str, ...] | set[str]) -> str:
     keys = sorted(keys)
     more = f", ... (+{len(keys) - _SHOWN})" if len(keys) > _SHOWN else ""
@@ -160,8 +165,9 @@ def load_weights(model: nn.Module, path: str | Path) -> WeightsReport:
     """Copy a local weights file into `model` with strict checks; return what was loaded.
 
     The file holds the whole model (keys 'encoder.', 'decoder.', 'segmentation_head.'), or the encoder only
-    (keys with or without the 'encoder.' prefix), or, for 'tu-' encoders, a raw timm backbone (whose
-    classifier tensors are ignored). Every tensor of the target part must be present with the right shape,
+    (keys with or without the 'encoder.' prefix; an ImageNet classification network's own file, such as
+    torchvision's resnet101, whose classifier tensors are ignored), or, for 'tu-' encoders, a raw timm backbone
+    (classifier ignored too). Every tensor of the target part must be present with the right shape,
     else ConfigError; the one exception is a segmentation head of another shape (weights trained with
     another class count), which is skipped and reported.
     """
@@ -178,7 +184,9 @@ def load_weights(model: nn.Module, path: str | Path) -> WeightsReport:
     if missing:
         raise ConfigError(f"weights file lacks {len(missing)} of the {len(target)} {kind} tensors "
                           f"({_names(missing)}) (key model.weights_file)", path=path, fix=fix)
-    if unexpected and kind != "backbone":
+    if kind == "encoder" and unexpected and all(key.startswith(CLASSIFIER_PREFIXES) for key in unexpected):
+        kind = "classification network"  # e.g. torchvision's resnet101 .pth: smp drops its classifier too
+    if unexpected and kind not in ("backbone", "classification network"):
         raise ConfigError(f"weights file has {len(unexpected)} tensors the {kind} does not have "
                           f"({_names(unexpected)}) (key model.weights_file)", path=path, fix=fix)
     skipped, merged = [], dict(current)

@@ -14,6 +14,7 @@ import time
 import zlib
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -289,7 +290,11 @@ def generate(root: Path, spec: DatasetSpec, options: SynthOptions, *, force: boo
         summary = _summary(spec, options, plans, counts, frames, time.perf_counter() - started)
         (tmp / "synth.json").write_text(json.dumps(summary, indent=2) + "\n")
         _install(tmp, root, force)
-    except BaseException:
+    except BaseException as error:
         shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(error, BrokenProcessPool | OSError):
+            raise DataError(f"rendering the synthetic data set failed ({type(error).__name__}: {error}); nothing "
+                            "was written", path=root, fix="free disk space or memory, or lower synth.workers "
+                            "(threads.synth in the workflow), and rerun") from error
         raise
     return summary

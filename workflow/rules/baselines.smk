@@ -38,6 +38,7 @@ rule train_baseline:
                                  | {str(s) for s in baselines_of(wc).sources(wc.method)[1]}),
         shards=lambda wc: [str(shard) for _, shard in baselines_of(wc).sources(wc.method)[0] if shard],
         producers=lambda wc: sorted({str(ckpt) for _, ckpt in baselines_of(wc).producers(wc.method)}),
+        weights=weights_file,
     output:
         checkpoint="results/{dataset}/{replica}baselines/{upto}{method}.pt",
         curve="results/{dataset}/{replica}baselines/{upto}{method}.curve.csv",

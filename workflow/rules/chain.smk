@@ -52,6 +52,7 @@ for _i in range(1, MAX_STAGES + 1):
             shards=lambda wc, i=_i: [str(shard) for _, shard in chain_of(wc).psi(i) if shard],
             init=lambda wc, i=_i: [str(chain_of(wc).checkpoint(i - 1))] if warm_start(wc, i) else [],
             producers=lambda wc, i=_i: sorted({str(ckpt) for _, ckpt in chain_of(wc).producers(i)}),
+            weights=weights_file,
         output:
             checkpoint=f"results/{{dataset}}/{{chain}}/N{_i}.pt",
             curve=f"results/{{dataset}}/{{chain}}/N{_i}.curve.csv",

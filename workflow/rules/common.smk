@@ -91,6 +91,12 @@ def check_raw_data(wildcards):
     return [str(path) for path in frame_list_csvs(dataset_spec(config, wildcards.dataset), list_name)]
 
 
+def weights_file(wildcards):
+    """model.weights_file, an input of every training job (a new file at the same path retrains)."""
+    path = (config.get("model") or {}).get("weights_file")
+    return [path] if path else []
+
+
 def train_hyperparameters(wildcards, i):
     """Stage i's settings and model as one param (g2a.workflow.training_params)."""
     return training_params(chain_of(wildcards).settings(config, i), config.get("model", {}))
