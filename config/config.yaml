@@ -1,7 +1,8 @@
 # g2a configuration. The embedded default is the synthetic AirSim-like street (`synth`);
 # `airsim` and `airs` describe the real data sets for users who bring them (see README, "Data").
-results: results          # every output goes under results/<dataset>/ (the workflow: always results/;
-                          # snakemake --directory DIR moves it; `g2a` commands run alone honour this key)
+results: results          # every output goes under results/<dataset>/ (the workflow refuses another value:
+                          # snakemake --directory DIR moves it; of the `g2a` commands run alone, only
+                          # `g2a inspect` reads it, for its montage's default path)
 device: auto              # auto (CUDA when present), cpu or cuda
 
 datasets:
