@@ -5,11 +5,9 @@ from __future__ import annotations
 import contextlib
 import logging
 import platform
-import random
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from g2a.errors import ConfigError
@@ -81,20 +79,6 @@ def set_threads(n: int) -> None:
         torch.set_num_interop_threads(n)
     except RuntimeError as error:
         log.debug("inter-op threads left at %d: %s", torch.get_num_interop_threads(), error)
-
-
-def seed_everything(seed: int) -> torch.Generator:
-    """Seed Python's `random`, numpy's global RNG and torch (CPU and CUDA); return a fresh CPU generator.
-
-    Use the returned generator for g2a's own random choices (e.g. MixView masks) so that they do not depend
-    on how many random numbers other code has drawn.
-    """
-    random.seed(seed)
-    np.random.seed(seed % 2**32)
-    torch.manual_seed(seed)
-    generator = torch.Generator(device="cpu")
-    generator.manual_seed(seed)
-    return generator
 
 
 AMP_DTYPES = {"bf16": torch.bfloat16, "fp16": torch.float16}

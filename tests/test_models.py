@@ -15,7 +15,7 @@ import safetensors.torch
 import timm
 import torch
 
-from g2a.device import resolve_device, seed_everything, set_threads
+from g2a.device import resolve_device, set_threads
 from g2a.errors import ConfigError, G2AError, StaleInputError
 from g2a.models import (
     build_model,
@@ -313,7 +313,7 @@ def test_resolve_device():
         assert "device: cpu" in str(info.value)
 
 
-def test_set_threads_and_seed_everything():
+def test_set_threads():
     before = torch.get_num_threads()
     try:
         set_threads(1)
@@ -324,11 +324,6 @@ def test_set_threads_and_seed_everything():
         torch.set_num_threads(before)
     with pytest.raises(ConfigError, match="thread count must be >= 1"):
         set_threads(0)
-    g1 = seed_everything(5)
-    a = (torch.rand(3), torch.randint(0, 100, (3,), generator=g1))
-    g2 = seed_everything(5)
-    b = (torch.rand(3), torch.randint(0, 100, (3,), generator=g2))
-    assert torch.equal(a[0], b[0]) and torch.equal(a[1], b[1])
 
 
 def test_decoder_channels_sets_the_width_and_survives_a_checkpoint(tmp_path: Path) -> None:
