@@ -114,8 +114,7 @@ def test_failed_write_leaves_nothing_under_the_final_name(tmp_path: Path) -> Non
     with pytest.raises(DataError, match="frame 3 is broken"):
         write_frame_store(final, _names(), _failing(images, labels, 2), resolution=(H, W), labelled=True,
                           attrs=_attrs())
-    assert not final.exists()
-    assert list(final.parent.iterdir()) == []
+    assert not final.parent.exists(), "the store is built in memory: a failed one writes nothing, no temp file"
 
 
 def test_failed_rewrite_keeps_the_older_store(tmp_path: Path) -> None:

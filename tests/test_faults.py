@@ -247,6 +247,24 @@ def test_file_size_limit_while_writing_a_shard(tiny: Tiny, tmp_path: Path) -> No
     _no_tmp_left(out_dir)
 
 
+def test_file_size_limit_while_writing_a_frame_store(tiny: Tiny, tmp_path: Path) -> None:
+    """Frame stores stream to HDF5 on disk (unlike shards, built in memory): a write past the limit is still one
+    clear error, the older store under the final name is kept and no temporary file is left."""
+    out_dir = tmp_path / "frames"
+    out_dir.mkdir()
+    store = tiny.frames / "uav02.h5"
+    out = out_dir / "uav02.h5"
+    out.write_bytes(b"previous store bytes")
+    limit = len(store.read_bytes()) // 2
+    command = [sys.executable, "-m", "g2a.cli", "prepare", "--config", str(tiny.config), "--dataset", "fixture",
+               "--list", "uav02", "--out", str(out_dir)]
+    result = subprocess.run(command, capture_output=True, text=True, timeout=600, preexec_fn=_limit_file_size(limit),
+                            env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"})
+    refused(result.returncode, result.stderr, str(out), "no space left on the device or file size limit", "Fix: free")
+    assert out.read_bytes() == b"previous store bytes"
+    _no_tmp_left(out_dir)
+
+
 @pytest.fixture
 def small_tmpfs(tmp_path: Path) -> Iterator[Path]:
     """A 256 KiB tmpfs (root only; skipped where mounting is not allowed)."""

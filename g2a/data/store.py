@@ -7,6 +7,7 @@ written to a temporary file and renamed, so a store under its final name is alwa
 
 from __future__ import annotations
 
+import io
 import contextlib
 import hashlib
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
@@ -77,6 +78,10 @@ def write_frame_store(
     `attrs` (or, if callable, what it returns once the last sample is consumed, for hashes computed while
     streaming) must give the REQUIRED_ATTRS except those the writer sets: g2a_kind, resolution, labelled,
     content_sha256 (sha256_arrays over images, then labels) and, if absent, g2a_version.
+
+    As a label shard, the HDF5 file is built in memory (compressed, about the size of the file) and then
+    written with plain file I/O: a full disk is then one ordinary error, not an HDF5 flush that fails again
+    while the file is closed and at the interpreter's exit.
     """
     path = Path(path)
     count = len(frames)
@@ -84,7 +89,8 @@ def write_frame_store(
         raise DataError("refusing to write an empty frame store (no frames)", path=path,
                         fix="list at least one frame")
     height, width = (int(v) for v in resolution)
-    with atomic_path(path) as tmp, h5py.File(tmp, "w") as handle:
+    image = io.BytesIO()
+    with h5py.File(image, "w") as handle:
         digest = _StreamHash()
         labels = _write_samples(handle, samples, count, (height, width), labelled, digest)
         if labels is not None:
@@ -99,6 +105,8 @@ def write_frame_store(
         _check_attrs_given(final, path)
         for key, value in final.items():
             handle.attrs[key] = _h5_value(value)
+    with atomic_path(path) as tmp, open(tmp, "wb") as out:
+        out.write(image.getbuffer())
     return path
 
 
