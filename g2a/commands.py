@@ -372,13 +372,16 @@ def run_plot(args: argparse.Namespace) -> int:
 def register_provenance(sub: argparse._SubParsersAction, add_config: AddConfig) -> None:
     p = sub.add_parser("provenance", help="print what made an output, back to the raw data")
     p.add_argument("file", help="a frame store, label shard, checkpoint or eval CSV")
+    p.add_argument("--verify", action="store_true",
+                   help="recompute each frame store's and shard's content hash from its arrays (reads them whole) "
+                        "rather than trust the hash the file records")
     p.set_defaults(func=run_provenance)
 
 
 def run_provenance(args: argparse.Namespace) -> int:
     from g2a.trace import trace
 
-    print("\n".join(trace(Path(args.file))))
+    print("\n".join(trace(Path(args.file), verify=args.verify)))
     return 0
 
 

@@ -1,6 +1,6 @@
 """`g2a provenance FILE`: what made an output, back to the raw data, each input's recorded hash checked against
 the file now (a checkpoint's or CSV's bytes; an HDF5 store's or shard's content hash as the file records it,
-which `read_frame_store(verify=True)` recomputes)."""
+or, with --verify, recomputed from its arrays)."""
 
 from __future__ import annotations
 
@@ -69,17 +69,28 @@ def _read_record(path: Path) -> Record:
                   json.loads(attrs["inputs_json"]), details)
 
 
-def current_hash(path: Path) -> str | None:
-    """The hash an input is recorded under: content_sha256 for HDF5 stores and shards, file bytes otherwise."""
+def current_hash(path: Path, verify: bool = False) -> str | None:
+    """The hash an input is recorded under: content_sha256 for HDF5 stores and shards (as the file records it,
+    or with `verify` recomputed from its arrays), file bytes otherwise."""
     if not path.is_file():
         return None
-    if path.suffix == ".h5":
+    if path.suffix != ".h5":
+        return sha256_file(path)
+    if not verify:
         return str(_h5_attrs(path).get("content_sha256"))
-    return sha256_file(path)
+    from g2a.data.shard import read_label_shard
+    from g2a.data.store import read_frame_store
+    from g2a.io import sha256_arrays
+
+    if _h5_attrs(path).get("g2a_kind") == "frame_store":
+        store = read_frame_store(path)
+        return sha256_arrays([store.images] if store.labels is None else [store.images, store.labels])
+    return sha256_arrays([read_label_shard(path).labels])
 
 
-def trace(path: Path, indent: int = 0, seen: set[Path] | None = None) -> list[str]:
-    """Lines describing `path` and, indented below it, each of its inputs in turn."""
+def trace(path: Path, indent: int = 0, seen: set[Path] | None = None, verify: bool = False) -> list[str]:
+    """Lines describing `path` and, indented below it, each of its inputs in turn (`verify`: HDF5 inputs'
+    content hashes recomputed from their arrays, a corrupted store or shard shown as CHANGED)."""
     seen = set() if seen is None else seen
     record = read_record(path)
     pad = "  " * indent
@@ -91,14 +102,14 @@ def trace(path: Path, indent: int = 0, seen: set[Path] | None = None) -> list[st
     seen.add(path)
     for input_path, recorded in record.inputs.items():
         source = Path(input_path)
-        now = current_hash(source)
+        now = current_hash(source, verify)
         if now is None:
             lines.append(f"{pad}  {source}  [missing now]")
             continue
         if now != recorded:
             lines.append(f"{pad}  {source}  [CHANGED since: recorded {recorded[:12]}, now {now[:12]}]")
             continue
-        lines.extend(trace(source, indent + 1, seen))
+        lines.extend(trace(source, indent + 1, seen, verify))
     if record.kind == "frame_store":
         lines.append(f"{pad}  raw data: {record.details.get('source_root')}/{record.details.get('source_csv')} "
                      f"(sha256 of list and files {str(record.details.get('source_sha256'))[:12]})")

@@ -133,6 +133,19 @@ def test_checkpoint_of_another_dataset_is_refused_by_pseudolabel(tmp_path: Path,
     assert status == 2 and "13 classes instead of 9" in err
 
 
+def test_provenance_verify_recomputes_a_stores_content_hash(tmp_path: Path,
+                                                           capsys: pytest.CaptureFixture[str]) -> None:
+    """A store whose pixels changed in place keeps its recorded hash: only --verify, which rehashes, sees it."""
+    _, frames, n1 = _frames_and_ground_model(tmp_path, iterations=1)
+    with h5py.File(frames / "car00.h5", "r+") as handle:
+        handle["images"][0, 0, 0, 0] ^= 1
+    capsys.readouterr()
+    _run("provenance", str(n1))
+    assert "CHANGED" not in capsys.readouterr().out
+    _run("provenance", "--verify", str(n1))
+    assert f"{frames / 'car00.h5'}  [CHANGED since" in capsys.readouterr().out
+
+
 def test_provenance_of_a_damaged_file_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """A truncated HDF5 file or a CSV whose provenance line is not JSON: exit 2, the file named, no traceback."""
     truncated = tmp_path / "store.h5"
