@@ -14,7 +14,7 @@ env: $(STAMP)
 $(STAMP): environment.lock pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --disable-pip-version-check -r environment.lock
-	$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps -e .
+	$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $@
 
 # The main job on the embedded default: synthetic street -> frame stores -> the 10-height chain -> report.
@@ -43,7 +43,7 @@ readme: env
 	$(BIN)/g2a readme docs/runs.md
 
 # Regenerate environment.lock from pyproject.toml (every runtime and test dependency, pinned).
-lock:
+lock: env
 	@test -x $(BIN)/pip-compile || $(BIN)/python -m pip install -q pip-tools==7.6.2
 	$(BIN)/pip-compile -q --extra test --strip-extras --allow-unsafe --no-emit-index-url --no-emit-find-links \
 		-o environment.lock pyproject.toml

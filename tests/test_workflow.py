@@ -187,3 +187,15 @@ def test_processes_launch_a_training_job_under_torchrun(tmp_path: Path) -> None:
     assert "Shell command: g2a train " in commands[0] and "--stage N1" in commands[0]
     assert "torchrun --standalone --nproc_per_node=2 -m g2a.cli train " in commands[1]
     assert "--stage N2" in commands[1] and '"processes": 2' in commands[1]
+
+
+def test_jobs_find_g2a_without_an_activated_environment(tmp_path: Path) -> None:
+    """`.venv/bin/snakemake …` as the README writes it, with .venv/bin not on PATH: the jobs' `g2a` is found
+    (the Snakefile's shell prefix appends the bin folder of the Python running Snakemake)."""
+    write_config(tmp_path)
+    bare = {key: value for key, value in os.environ.items() if key != "PATH"} | {"PATH": "/usr/bin:/bin"}
+    assert subprocess.run(["sh", "-c", "command -v g2a"], env=bare, capture_output=True).returncode != 0
+    result = subprocess.run(snakemake_command(tmp_path, "data/synth/synth.json"), cwd=tmp_path, env=bare,
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    assert (tmp_path / "data/synth/synth.json").is_file()

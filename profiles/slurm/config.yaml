@@ -7,7 +7,8 @@
 #   account    delete slurm-no-account and add slurm_account: <account> under default-resources
 #   GPU type   gpu_model: <type> next to gpu: 1 (sbatch --gpus=<type>:1), or instead of both
 #              gres: "gpu:<type>:1" (sbatch --gres=gpu:<type>:1); the plugin rejects gpu together with gres
-#   extra      slurm_extra: "'--qos=... --constraint=...'" for anything else sbatch needs
+#   QoS        qos: <qos> and constraint: <feature> (the plugin passes --qos / -C and refuses them in
+#              slurm_extra); extra: slurm_extra: "'--<option>=<value>'" for anything else sbatch needs
 # tests/slurm/run.sh runs the tiny chain with this profile on a one-node localhost Slurm. It reads this file
 # and overrides only what that node cannot give: it drops gpu/gpu_model/gres, sets its own partition and
 # caps threads at 2 and mem_mb at the node's memory; everything else here is used as it is.

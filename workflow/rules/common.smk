@@ -1,6 +1,7 @@
 # Shared helpers of the rules: every path and decision comes from g2a.workflow (testable without Snakemake).
 import json
 import shlex
+import sys
 from pathlib import Path
 
 from g2a.config import dataset_spec
@@ -57,8 +58,11 @@ CONFIG_FILE = str(_effective)
 # ... and each job reads this run's snapshot of it (named by its hash, never rewritten), not whatever a later
 # invocation in the folder wrote there: g2a.config.planned_config. (A shell prefix is not part of a rule's
 # code, so it reruns nothing; bash's strict mode is Snakemake's default prefix, kept.)
+# The jobs' `g2a` is the one beside the Python running Snakemake when nothing else on PATH is (`.venv/bin/snakemake`
+# without activating .venv); appended, so that an activated environment or a rule's conda env comes first.
+_BIN = Path(sys.executable).parent
 shell.prefix(f"set -euo pipefail; export G2A_EFFECTIVE_CONFIG={shlex.quote(str(_effective))} "
-             f"G2A_CONFIG_SNAPSHOT={shlex.quote(str(_snapshot))}; ")
+             f"G2A_CONFIG_SNAPSHOT={shlex.quote(str(_snapshot))} PATH=\"$PATH\":{shlex.quote(str(_BIN))}; ")
 
 
 def chain_of(wildcards, name=None):
