@@ -1,5 +1,6 @@
-"""Whether two versions of g2a compute the same numbers: the tiny test chain (config/test.yaml) run at a
-commit and at the working tree, each in a checkout of its own, and every eval CSV compared row by row.
+"""Whether two versions of g2a compute the same numbers: the tiny test chain (the working tree's
+config/test.yaml, one thread a job, for both) run at a commit and at the working tree, each in a checkout of
+its own with its own Snakefile and profile, and every eval CSV compared row by row.
 
 A change that only moves code, renames or rewords (a refactor, an error message) must leave every score the
 same to the last digit written; one that changes training, pseudo-labelling or evaluation shows here which
@@ -49,21 +50,27 @@ def checkout(rev: str | None, into: Path) -> Path:
     return into
 
 
-def run_tiny_chain(code: Path, work: Path, targets: list[str]) -> None:
-    """Build `targets` on the tiny test config in `work` with the g2a and Snakefile of `code`."""
-    sys.path.insert(0, str(code / "tests"))
+def tiny_config() -> dict:
+    """The working tree's tiny test config (one thread a job), given to both versions alike."""
+    sys.path.insert(0, str(REPO / "tests"))
     try:
-        from workflow_helpers import base_config, snakemake_command
+        from workflow_helpers import base_config
     finally:
         sys.path.pop(0)
-        sys.modules.pop("workflow_helpers", None)
+    return base_config()
+
+
+def run_tiny_chain(code: Path, work: Path, targets: list[str], config: dict) -> None:
+    """Build `targets` on `config` in `work` with the g2a, Snakefile and default profile of `code`."""
     import yaml
 
     work.mkdir(parents=True, exist_ok=True)
-    (work / "test.yaml").write_text(yaml.safe_dump(base_config()))
+    (work / "test.yaml").write_text(yaml.safe_dump(config))
     bin_dir = Path(sys.executable).parent  # this environment's g2a and snakemake, importing the code of `code`
     env = {**os.environ, "PYTHONPATH": str(code), "PATH": f"{bin_dir}{os.pathsep}{os.environ['PATH']}"}
-    done = subprocess.run(snakemake_command(work, *targets), cwd=work, env=env, capture_output=True, text=True)
+    command = [sys.executable, "-m", "snakemake", "-s", str(code / "Snakefile"), "--profile",
+               str(code / "profiles" / "default"), *targets, "--configfile", str(work / "test.yaml")]
+    done = subprocess.run(command, cwd=work, env=env, capture_output=True, text=True)
     if done.returncode != 0:
         sys.exit(f"the tiny chain failed with the code of {code}:\n{done.stdout[-3000:]}{done.stderr[-3000:]}")
 
@@ -96,9 +103,10 @@ def main() -> int:
     folder = args.keep or Path(tempfile.mkdtemp(prefix="g2a-same-results-"))
     try:
         versions = {"old": checkout(args.rev, folder / "code_old"), "new": checkout(None, folder / "code_new")}
+        config = tiny_config()
         for name, code in versions.items():
             print(f"running the tiny chain with {'the working tree' if name == 'new' else args.rev} ...", flush=True)
-            run_tiny_chain(code, folder / f"run_{name}", args.targets)
+            run_tiny_chain(code, folder / f"run_{name}", args.targets, config)
         verdicts = compare(folder / "run_old", folder / "run_new", args.targets)
     finally:
         if args.keep is None:

@@ -30,6 +30,10 @@
 # G2A_RUNS=FOLDER reads FOLDER/results/ instead of ./results/: an archive written by `g2a archive --to FOLDER`,
 # which merges the scores and job times of runs made on different days or machines.
 set -euo pipefail
+case ${1:-default} in   # a mistyped mode must not fall through to the default_300 tables below
+  default|ablations_seed|adaptability|shards|main_seeds|two_machines|default_300|ablations|diagnosis) ;;
+  *) echo "docs/make_tables.sh: unknown mode '$1' (see the list at the top of this file)" >&2; exit 2 ;;
+esac
 RUNS=${G2A_RUNS:-.}
 R=$RUNS/results/synth
 # A result's path as a Snakemake target (relative to the folder holding results/).
