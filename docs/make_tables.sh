@@ -47,14 +47,19 @@ seed_csvs() {
   done
   echo "${csvs#,}"
 }
-# Each method's --run NAME=CSV,… for `g2a paper`, over the seeds $@, those that ran (the tables' `seeds`
-# column counts them). A variant comes only with every seed: its claim compares it with Ours on the same seeds.
+# Each method's --run NAME=CSV,… for `g2a paper`, over the seeds $@. A method comes only with every one of
+# them (its RAI and claims compare means over the same seeds); one that ran on some is left out with a note on
+# stderr, and Ground-only or Ours short of a seed is an error (every RAI is against Ground-only).
 seed_runs() {
-  local method folder csv csvs
+  local method folder csv csvs count
   while IFS=: read -r method folder csv; do
     csvs=$(seed_csvs "$folder" "$csv" "$@")
-    if [[ $folder == variants/* ]] && (( $(tr , '\n' <<< "$csvs" | grep -c .) < $# )); then continue; fi
-    if [[ -n $csvs ]]; then printf '%s\n' --run "$method=$csvs"; fi
+    count=$(tr , '\n' <<< "$csvs" | grep -c . || true)
+    if (( count == $# )); then printf '%s\n' --run "$method=$csvs"; continue; fi
+    if [[ $method == Ground-only || $method == Ours ]]; then
+      echo "make_tables.sh: $method ran on $count of the seeds $* in $R" >&2; exit 2
+    fi
+    if (( count > 0 )); then echo "make_tables.sh: $method left out: it ran on $count of the seeds $*" >&2; fi
   done <<'RUNS'
 Ground-only::eval_N1.csv
 Pseudo-Labeling::eval_pseudo_labeling.csv
@@ -97,8 +102,14 @@ ABLATIONS=(stages_600=eval_N10 interval_2=eval_N5 interval_3=eval_N4 no_mixview=
            scratch_no_nearest_neighbour=eval_N10)
 # --run NAME=CSV,… of Ground-only, Ours and each ablation that ran with every one of the seeds $@.
 ablation_seed_runs() {
-  local name_csv name csvs
-  printf '%s\n' --run "Ground-only=$(seed_csvs "" eval_N1.csv "$@")" --run "Ours=$(seed_csvs "" eval_N10.csv "$@")"
+  local name_csv name csvs method_csv method csv
+  for method_csv in Ground-only=eval_N1.csv Ours=eval_N10.csv; do   # with every seed, as in seed_runs
+    method=${method_csv%%=*} csv=${method_csv#*=} csvs=$(seed_csvs "" "$csv" "$@")
+    if (( $(tr , '\n' <<< "$csvs" | grep -c . || true) != $# )); then
+      echo "make_tables.sh: $method ran on fewer than the seeds $* in $R" >&2; exit 2
+    fi
+    printf '%s\n' --run "$method=$csvs"
+  done
   for name_csv in "${ABLATIONS[@]}"; do
     name=${name_csv%%=*} csvs=$(seed_csvs "ablations/$name/" "${name_csv#*=}.csv" "$@")
     if [[ -n $csvs ]] && (( $(tr , '\n' <<< "$csvs" | grep -c .) == $# )); then printf '%s\n' --run "$name=$csvs"; fi
