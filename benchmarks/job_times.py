@@ -7,9 +7,10 @@ different days; a job never run shows up as missing, not as zero. Run it in the 
 or name with --results-in a folder holding another results/ (an archive of `g2a archive`).
 
 With --estimate, each job not run yet is given the median time of the same job measured elsewhere in the
-folder (another seed's train_5, another maximum height's train_classmix; a baseline's training or any
-evaluation, if that job itself never ran): what the rest of a target would take on the machine that measured
-them, printed apart from the measured sum.
+folder: first the same job of another seed (seed 1's no_mixview train_5 for seed 2's), then any job of its
+name (another chain's train_5, another maximum height's train_classmix), then its class (a baseline's training,
+any evaluation): what the rest of a target would take on the machine that measured them, printed apart from
+the measured sum.
 
 Example (the whole paper target, three seeds, as config/config.yaml):
   python benchmarks/job_times.py results/synth/paper/index.md
@@ -96,15 +97,29 @@ def job_class(stem: str) -> str:
     return re.sub(r"X\d+", "X", stem)  # pseudolabel_X<k>_by_N1: one height's labels by N_1
 
 
-def measured_medians(root: Path, dataset: str) -> tuple[dict[str, float], dict[str, float]]:
-    """Median seconds of every job measured under root/results/<dataset>/benchmarks/, by file stem and by class."""
-    by_stem: dict[str, list[float]] = defaultdict(list)
-    by_class: dict[str, list[float]] = defaultdict(list)
+def job_key(benchmark: Path) -> str:
+    """A job as it is in every seed: its path below benchmarks/ without the seed folder (seeds/<s>/), so that
+    seed 2's no_mixview train_5 is estimated from another seed's no_mixview train_5 before any train_5."""
+    parts = list(benchmark.parts[benchmark.parts.index("benchmarks") + 1:])
+    while "seeds" in parts[:-1]:
+        at = parts.index("seeds")
+        del parts[at:at + 2]
+    return "/".join(parts)[: -len(".tsv")]
+
+
+Medians = tuple[dict[str, float], dict[str, float], dict[str, float]]
+
+
+def measured_medians(root: Path, dataset: str) -> Medians:
+    """Median seconds of every job measured under root/results/<dataset>/benchmarks/: by job (`job_key`), by
+    file stem and by class."""
+    found: tuple[dict[str, list[float]], ...] = (defaultdict(list), defaultdict(list), defaultdict(list))
     for tsv in (root / "results" / dataset / "benchmarks").rglob("*.tsv"):
-        by_stem[tsv.stem].append(job_seconds(tsv))
-        by_class[job_class(tsv.stem)].append(job_seconds(tsv))
-    median = statistics.median
-    return {k: median(v) for k, v in by_stem.items()}, {k: median(v) for k, v in by_class.items()}
+        seconds = job_seconds(tsv)
+        for table, key in zip(found, (job_key(tsv), tsv.stem, job_class(tsv.stem)), strict=True):
+            table[key].append(seconds)
+    by_key, by_stem, by_class = ({k: statistics.median(v) for k, v in table.items()} for table in found)
+    return by_key, by_stem, by_class
 
 
 def time_table(benchmarks: list[Path], root: Path, estimate: bool = False) -> list[str]:
@@ -114,7 +129,7 @@ def time_table(benchmarks: list[Path], root: Path, estimate: bool = False) -> li
     jobs: dict[str, int] = defaultdict(int)
     missing: dict[str, int] = defaultdict(int)
     estimated: dict[str, float] = defaultdict(float)
-    medians: dict[str, tuple[dict[str, float], dict[str, float]]] = {}
+    medians: dict[str, Medians] = {}
     unknown = 0
     for benchmark in benchmarks:
         run, kind = group_of(benchmark)
@@ -129,8 +144,8 @@ def time_table(benchmarks: list[Path], root: Path, estimate: bool = False) -> li
             dataset = benchmark.parts[benchmark.parts.index("benchmarks") - 1]
             if dataset not in medians:
                 medians[dataset] = measured_medians(root, dataset)
-            by_stem, by_class = medians[dataset]
-            guess = by_stem.get(benchmark.stem, by_class.get(job_class(benchmark.stem)))
+            by_key, by_stem, by_class = medians[dataset]
+            guess = by_key.get(job_key(benchmark), by_stem.get(benchmark.stem, by_class.get(job_class(benchmark.stem))))
             if guess is None:
                 unknown += 1
             estimated[run] += guess or 0.0

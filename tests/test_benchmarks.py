@@ -66,8 +66,9 @@ def test_job_times_reads_benchmarks_below_another_root(tmp_path: Path) -> None:
 
 
 def test_job_times_estimates_a_missing_job_from_the_same_job_measured_elsewhere(tmp_path: Path) -> None:
-    """--estimate: seed 2's train_2 from the median train_2 of the other runs, a baseline from another baseline;
-    a job with nothing like it measured is counted and left out."""
+    """--estimate: seed 2's train_2 from the same job of the other seeds (not from the ablations' train_2), an
+    ablation's from its own other seed, a baseline from another baseline; a job with nothing like it measured
+    is counted and left out."""
     job_times = load("job_times")
     bench = tmp_path / "results/synth/benchmarks"
     for path, seconds in (("seeds/1/train_2.tsv", 100.0), ("ablations/a/train_2.tsv", 200.0),
@@ -76,13 +77,17 @@ def test_job_times_estimates_a_missing_job_from_the_same_job_measured_elsewhere(
         (bench / path).parent.mkdir(parents=True, exist_ok=True)
         (bench / path).write_text(f"s\th:m:s\n{seconds}\t0:01:00\n")
     planned = [Path("results/synth/benchmarks") / p for p in (
-        "train_2.tsv", "seeds/2/train_2.tsv", "seeds/2/baselines/train_oracle.tsv", "seeds/2/synth.tsv")]
+        "train_2.tsv", "seeds/2/train_2.tsv", "seeds/2/baselines/train_oracle.tsv", "seeds/2/synth.tsv",
+        "ablations/b/seeds/2/train_2.tsv", "ablations/c/seeds/2/train_2.tsv")]
     lines = job_times.time_table(planned, tmp_path, estimate=True)
     assert lines[0].endswith("| total min | missing, estimated min |")
-    # seed 2: train_2 at the median of 100, 200, 400 and 60 s (150 s), the Oracle as ClassMix (300 s), synth unknown
-    assert lines[2] == "| seeds/2 | 3 | 3 | 0.0 | 0.0 | 0.0 | 0.0 | 0.0 | 7.5 |"
-    assert lines[-1] == ("4 jobs, 3 not run yet; measured jobs add up to 0.02 h (60 s); the jobs not run yet, "
-                         "estimated from the same jobs measured here, 0.12 h (450 s), in all 0.14 h "
+    # seed 2: train_2 as the method's other seeds' (median of 60 and 100 s: 80 s), the Oracle as ClassMix (300 s),
+    # synth unknown; ablation b's as its seed 0 (400 s); c, never measured, as any train_2 (median of all: 150 s)
+    assert lines[2] == "| ablations/b | 1 | 1 | 0.0 | 0.0 | 0.0 | 0.0 | 0.0 | 6.7 |"
+    assert lines[3] == "| ablations/c | 1 | 1 | 0.0 | 0.0 | 0.0 | 0.0 | 0.0 | 2.5 |"
+    assert lines[4] == "| seeds/2 | 3 | 3 | 0.0 | 0.0 | 0.0 | 0.0 | 0.0 | 6.3 |"
+    assert lines[-1] == ("6 jobs, 5 not run yet; measured jobs add up to 0.02 h (60 s); the jobs not run yet, "
+                         "estimated from the same jobs measured here, 0.26 h (930 s), in all 0.28 h "
                          "(left out, with nothing like them measured: 1 jobs)")
     assert job_times.time_table(planned, tmp_path)[0].endswith("| total min |")  # without it, as before
 
