@@ -97,9 +97,14 @@ def main_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list[Row
 
 def main_table_of(scores: Mapping[str, Scores], reference: str = "Ground-only") -> list[Row]:
     """The main table of scores already read (see `main_table`)."""
-    ref_flight = reference_scores(scores, reference).height_means()
+    ref = reference_scores(scores, reference)
+    ref_flight = ref.height_means()
     table = []
     for name, s in scores.items():
+        if [s.sequences[k] for k in s.flight] != [ref.sequences[k] for k in ref.flight]:
+            raise DataError(f"{name} is evaluated on the flight sequences {[s.sequences[k] for k in s.flight]}, "
+                            f"{reference} on {[ref.sequences[k] for k in ref.flight]}: their means and RAI would "
+                            "compare other heights", fix="evaluate every run on the same heights (the same config)")
         per_height = s.height_means()
         row: Row = {"method": name, "seeds": s.miou.shape[0]}
         row.update({f"{s.sequences[k]} ({s.heights[k]:g} m)": float(v) for k, v in zip(s.flight, per_height,

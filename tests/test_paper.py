@@ -353,3 +353,11 @@ def test_an_option_the_kind_does_not_read_is_refused(tmp_path: Path, capsys: pyt
         assert main(["paper", *args]) == 2
         assert f"does not read {flag}" in capsys.readouterr().err
     assert main(["paper", "progression", "--stage", f"1={go}"]) == 0
+
+
+def test_runs_on_other_heights_are_not_compared(tmp_path: Path) -> None:
+    """A run evaluated on other flight heights than Ground-only would get a mean and a top over other heights."""
+    go = write_eval(tmp_path / "go.csv", {2: 0.5, 3: 0.4})
+    ours = write_eval(tmp_path / "ours.csv", {2: 0.5, 3: 0.6, 4: 0.5})
+    with pytest.raises(DataError, match="same heights"):
+        main_table([Runs("Ground-only", (go,)), Runs("Ours", (ours,))])
