@@ -14,7 +14,6 @@ Example (what changed since the runs in docs/default/ were made):
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import shutil
 import subprocess
@@ -75,16 +74,13 @@ def run_tiny_chain(code: Path, work: Path, targets: list[str], config: dict) -> 
         sys.exit(f"the tiny chain failed with the code of {code}:\n{done.stdout[-3000:]}{done.stderr[-3000:]}")
 
 
-def rows(path: Path) -> list[dict[str, str]]:
-    with open(path, newline="") as handle:
-        return list(csv.DictReader(line for line in handle if not line.startswith("#")))
-
-
 def compare(old: Path, new: Path, targets: list[str]) -> list[tuple[str, str, str]]:
     """(target, verdict, detail) per eval CSV: the same rows, or the first cell that differs."""
+    from g2a.report import read_eval_csv  # rows without the provenance line
+
     verdicts = []
     for target in targets:
-        a, b = rows(old / target), rows(new / target)
+        a, b = read_eval_csv(old / target), read_eval_csv(new / target)
         if a == b:
             verdicts.append((target, "same", f"{len(a)} rows, every cell"))
             continue

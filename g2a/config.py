@@ -92,7 +92,8 @@ def check_train_sections(config: dict[str, Any], source: str | Path = "config") 
     that each settings check (g2a.train.settings) runs before any job and its error names the section's key."""
     from g2a.train.settings import stage_settings
 
-    for key, why in fixed_settings(config):
+    if fixed := fixed_settings(config):
+        key, why = fixed[0]
         raise ConfigError(f"invalid config key {key}: {why}", path=source, fix=f"remove {key}")
     for key, settings in effective_train_sections(config):
         try:
@@ -108,8 +109,10 @@ def fixed_settings(config: dict[str, Any]) -> list[tuple[str, str]]:
     fixed = [(f"stages.1.{key}", f"N_1 (Ground-only) trains {what}")
              for key, what in (("unlabelled_loss", "supervised, on height 1's labels alone"), ("init", "from scratch"))
              if key in ((config.get("stages") or {}).get("1") or {})]
+    from g2a.workflow import BASELINES
+
     baselines = config.get("baselines") or {}
-    for section in ("train", "pseudo_labeling", "classmix", "oracle"):
+    for section in ("train", *(method for method in BASELINES if method != "ground_only")):
         given = baselines.get(section) or {}
         if "unlabelled_loss" in given:
             fixed.append((f"baselines.{section}.unlabelled_loss", "each baseline's method fixes its loss"))

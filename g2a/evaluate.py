@@ -78,10 +78,10 @@ def write_eval_csv(path: Path, rows: list[dict[str, Any]], checkpoint: Path, mod
 
 def write_shard_quality_csv(path: Path, rows: list[dict[str, Any]], shards: Sequence[Path]) -> Path:
     """Write `evaluate_shard` rows as CSV, a first `#` line recording the shards measured."""
-    # recorded as `g2a provenance` checks an HDF5 input: by the content hash of its labels, not its file bytes
-    attrs = provenance_attrs(kind="shard_quality", config={},
-                             inputs={str(shard): str(read_label_shard(shard).attrs["content_sha256"])
-                                     for shard in shards})
+    from g2a.trace import current_hash  # recorded as `g2a provenance` checks it (an HDF5 file's content hash)
+
+    attrs = provenance_attrs(kind="shard_quality", config={}, inputs={str(shard): current_hash(shard)
+                                                                      for shard in shards})
     return _write_rows(path, rows, attrs)
 
 

@@ -104,10 +104,10 @@ class _Run:
 def run_key(settings: StageSettings, model: ModelSettings, provenance: dict[str, Any]) -> str:
     """Identity of a stage run: a saved state is resumed only if it has the same key.
 
-    The training code is part of it: a state saved before g2a's training sources changed is not resumed (its
-    first iterations ran other code), the stage starts again.
+    It holds what the job's param holds (`StageSettings.decisive_dict`) and the training code: a state saved
+    before g2a's training sources changed is not resumed (its first iterations ran other code).
     """
-    return sha256_text(repr((settings.to_dict(), model, provenance.get("inputs"), provenance.get("stage"),
+    return sha256_text(repr((settings.decisive_dict(), model, provenance.get("inputs"), provenance.get("stage"),
                              source_hash("train"))))
 
 
