@@ -3,8 +3,12 @@ job of the target (as `snakemake -n --forceall TARGET` lists them), grouped by r
 adaptability baselines, tables) and by kind of job (training, pseudo-labelling, evaluation, the rest).
 
 The sum is what the target would take run in one go with one job at a time, from jobs that may have run on
-different days; a job never run shows up as missing, not as zero. Run it in the checkout that holds results/,
-or name with --results-in a folder holding another results/ (an archive of `g2a archive`).
+different days; a job never run shows up as missing, not as zero. A training job that was killed and
+resumed wrote its benchmark file in its last attempt only: the training time of its earlier attempts, each
+up to its last saved state, is read from its curve (`seconds` of the last row before the last `attempt`)
+and added. What an attempt did after its last saved state, and its start-up, is lost work and not counted.
+Run it in the checkout that holds results/, or name with --results-in a folder holding another results/
+(an archive of `g2a archive`).
 
 With --estimate, each job not run yet is given the median time of the same job measured elsewhere in the
 folder: first the same job of another seed (seed 1's no_mixview train_5 for seed 2's), then any job of its
@@ -49,14 +53,27 @@ def parse_args() -> argparse.Namespace:
     return args
 
 
-def target_benchmarks(targets: list[str], snakemake_args: list[str], workdir: Path) -> list[Path]:
-    """The benchmark file of every job that the targets need, run or not (a forced dry run)."""
+def target_jobs(targets: list[str], snakemake_args: list[str], workdir: Path) -> dict[Path, Path | None]:
+    """The benchmark file of every job that the targets need, run or not (a forced dry run), each with its
+    training curve (None for a job that trains nothing)."""
     cmd = [SNAKEMAKE, "-n", "--forceall", *targets, *snakemake_args]
     done = subprocess.run(cmd, cwd=workdir, capture_output=True, text=True)
     if done.returncode != 0:
         sys.exit(f"{' '.join(cmd)} failed in {workdir}:\n{done.stdout[-2000:]}{done.stderr[-2000:]}")
-    found = re.findall(r"^\s*benchmark: (\S+)$", done.stdout + done.stderr, flags=re.MULTILINE)
-    return sorted({Path(p) for p in found})
+    return jobs_in_dry_run(done.stdout + done.stderr)
+
+
+def jobs_in_dry_run(text: str) -> dict[Path, Path | None]:
+    """{benchmark: curve or None} of every job block (`rule NAME:` to the next) of a dry run's output."""
+    jobs: dict[Path, Path | None] = {}
+    for block in re.split(r"^(?:local)?(?:rule|checkpoint) \S+:$", text, flags=re.MULTILINE)[1:]:
+        benchmark = re.search(r"^\s*benchmark: (\S+)$", block, flags=re.MULTILINE)
+        if benchmark is None:
+            continue
+        outputs = re.search(r"^\s*output: (.+)$", block, flags=re.MULTILINE)
+        curves = [p for p in (outputs.group(1).split(", ") if outputs else []) if p.endswith(".curve.csv")]
+        jobs[Path(benchmark.group(1))] = Path(curves[0]) if curves else None
+    return dict(sorted(jobs.items()))
 
 
 def job_seconds(tsv: Path) -> float:
@@ -66,6 +83,17 @@ def job_seconds(tsv: Path) -> float:
     if not rows:
         raise ValueError(f"{tsv}: no rows; delete it and rerun the job")
     return statistics.fmean(float(row["s"]) for row in rows)
+
+
+def earlier_attempts_seconds(curve: Path) -> float:
+    """Training seconds of a resumed stage's attempts before its last: `seconds` of the curve's last row of an
+    earlier attempt (0 for a curve of one attempt, or one written before curves had the columns)."""
+    with curve.open(newline="") as handle:
+        rows = list(csv.DictReader(line for line in handle if not line.startswith("#")))
+    if not rows or "attempt" not in rows[0]:
+        return 0.0
+    last = rows[-1]["attempt"]
+    return max((float(row["seconds"]) for row in rows if row["attempt"] != last), default=0.0)
 
 
 def group_of(benchmark: Path) -> tuple[str, str]:
@@ -122,22 +150,29 @@ def measured_medians(root: Path, dataset: str) -> Medians:
     return by_key, by_stem, by_class
 
 
-def time_table(benchmarks: list[Path], root: Path, estimate: bool = False) -> list[str]:
+def time_table(benchmarks: list[Path], root: Path, estimate: bool = False,
+               curves: dict[Path, Path | None] | None = None) -> list[str]:
     """Markdown lines: jobs, missing jobs and minutes of each kind per run, a total row and a summary line
-    (with `estimate`, a column and a line for the missing jobs' estimated minutes)."""
+    (with `estimate`, a column and a line for the missing jobs' estimated minutes).
+
+    `curves`: a training job's curve, for the earlier attempts of a resumed job (`earlier_attempts_seconds`).
+    """
     seconds: dict[str, dict[str, float]] = {}
     jobs: dict[str, int] = defaultdict(int)
     missing: dict[str, int] = defaultdict(int)
     estimated: dict[str, float] = defaultdict(float)
     medians: dict[str, Medians] = {}
-    unknown = 0
+    unknown, resumed, resumed_seconds = 0, 0, 0.0
     for benchmark in benchmarks:
         run, kind = group_of(benchmark)
         seconds.setdefault(run, dict.fromkeys(KINDS, 0.0))
         jobs[run] += 1
         path = root / benchmark
         if path.is_file():
-            seconds[run][kind] += job_seconds(path)
+            curve = (curves or {}).get(benchmark)
+            earlier = earlier_attempts_seconds(root / curve) if curve and (root / curve).is_file() else 0.0
+            seconds[run][kind] += job_seconds(path) + earlier
+            resumed, resumed_seconds = resumed + (earlier > 0), resumed_seconds + earlier
             continue
         missing[run] += 1
         if estimate:
@@ -166,7 +201,8 @@ def time_table(benchmarks: list[Path], root: Path, estimate: bool = False) -> li
                  + f" | {sum(totals.values()) / 60:.1f} |" + extra)
     total = sum(totals.values())
     lines += ["", f"{sum(jobs.values())} jobs, {sum(missing.values())} not run yet; "
-                  f"measured jobs add up to {total / 3600:.2f} h ({total:.0f} s)"]
+                  f"measured jobs add up to {total / 3600:.2f} h ({total:.0f} s)"
+                  + (f", {resumed_seconds:.0f} s of it earlier attempts of {resumed} resumed jobs" if resumed else "")]
     if estimate:
         rest = sum(estimated.values())
         lines[-1] += (f"; the jobs not run yet, estimated from the same jobs measured here, "
@@ -177,8 +213,8 @@ def time_table(benchmarks: list[Path], root: Path, estimate: bool = False) -> li
 
 def main() -> None:
     args = parse_args()
-    benchmarks = target_benchmarks(args.targets, args.snakemake_args, args.workdir)
-    lines = time_table(benchmarks, args.results_in or args.workdir, args.estimate)
+    jobs = target_jobs(args.targets, args.snakemake_args, args.workdir)
+    lines = time_table(list(jobs), args.results_in or args.workdir, args.estimate, jobs)
     print("\n".join(lines))
     if args.markdown:
         args.markdown.parent.mkdir(parents=True, exist_ok=True)

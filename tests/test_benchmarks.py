@@ -65,6 +65,51 @@ def test_job_times_reads_benchmarks_below_another_root(tmp_path: Path) -> None:
     assert lines[-1] == "3 jobs, 1 not run yet; measured jobs add up to 0.17 h (630 s)"
 
 
+JOB_BLOCKS = """
+[Fri Dec 18 18:52:32 2026]
+rule train_2:
+    input: results/synth/frames/car00.h5, results/synth/ours/N1.pt
+    output: results/synth/ours/N2.pt, results/synth/ours/N2.curve.csv
+    log: results/synth/logs/ours/train_2.log
+    benchmark: results/synth/benchmarks/ours/train_2.tsv
+    reason: Forced execution
+Shell command: g2a train --out results/synth/ours/N2.pt > results/synth/logs/ours/train_2.log 2>&1
+
+[Fri Dec 18 18:52:32 2026]
+rule eval_2:
+    output: results/synth/eval_N2.csv
+    benchmark: results/synth/benchmarks/eval_2.tsv
+
+[Fri Dec 18 18:52:32 2026]
+localrule all:
+    input: results/synth/eval_N2.csv
+"""
+
+
+def test_job_times_adds_a_resumed_jobs_earlier_attempts_from_its_curve(tmp_path: Path) -> None:
+    """A job killed and resumed: its benchmark holds the last attempt, its curve's earlier attempt adds the
+    seconds of its last row (the state it resumed from); a curve of one attempt adds nothing."""
+    job_times = load("job_times")
+    jobs = job_times.jobs_in_dry_run(JOB_BLOCKS)
+    assert jobs == {Path("results/synth/benchmarks/eval_2.tsv"): None,
+                    Path("results/synth/benchmarks/ours/train_2.tsv"): Path("results/synth/ours/N2.curve.csv")}
+    for name, seconds in (("ours/train_2.tsv", 100.0), ("eval_2.tsv", 30.0)):
+        (tmp_path / "results/synth/benchmarks" / name).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / "results/synth/benchmarks" / name).write_text(f"s\th:m:s\n{seconds}\t0:01:00\n")
+    curve = tmp_path / "results/synth/ours/N2.curve.csv"
+    curve.parent.mkdir(parents=True)
+    curve.write_text("iteration,loss,seconds,attempt\n10,0.9,40.0,1\n20,0.8,80.0,1\n30,0.7,110.0,2\n")
+    assert job_times.earlier_attempts_seconds(curve) == 80.0
+    lines = job_times.time_table(list(jobs), tmp_path, curves=jobs)
+    assert lines[2] == "| train.seed (chain, baselines, data) | 2 | 0 | 3.0 | 0.0 | 0.5 | 0.0 | 3.5 |"  # 100 + 80 s
+    assert lines[-1] == ("2 jobs, 0 not run yet; measured jobs add up to 0.06 h (210 s), 80 s of it earlier "
+                         "attempts of 1 resumed jobs")
+    curve.write_text("iteration,loss,seconds,attempt\n10,0.9,40.0,1\n20,0.8,80.0,1\n")
+    assert job_times.earlier_attempts_seconds(curve) == 0.0
+    curve.write_text("iteration,loss,images_per_s\n10,0.9,30.0\n")  # a curve of before the columns
+    assert job_times.earlier_attempts_seconds(curve) == 0.0
+
+
 def test_job_times_estimates_a_missing_job_from_the_same_job_measured_elsewhere(tmp_path: Path) -> None:
     """--estimate: seed 2's train_2 from the same job of the other seeds (not from the ablations' train_2), an
     ablation's from its own other seed, a baseline from another baseline; a job with nothing like it measured

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,7 @@ from g2a.train import stage as stage_module
 from g2a.train.pools import EpochSampler, LabelledPool, UnlabelledPool
 from g2a.train.schedule import ema_decay, mixview_weight, poly_lr, unlabelled_loss_weight
 from g2a.train.settings import ModelSettings, StageSettings, stage_settings
-from g2a.train.stage import StageData, StageJob, train_stage
+from g2a.train.stage import CURVE_TIMING_FIELDS, StageData, StageJob, train_stage
 
 CPU = torch.device("cpu")
 
@@ -110,6 +111,8 @@ def test_resumed_stage_equals_uninterrupted_bitwise(tmp_path: Path, monkeypatch:
         train_stage(_data(), settings, MODEL, crashed, CPU)
     assert crashed.state.is_file() and not crashed.checkpoint.exists()
     monkeypatch.setattr(stage_module, "save_state", real_save)
+    saved = torch.load(crashed.state, weights_only=True)
+    assert saved["attempt"] == 1 and saved["seconds"] > 0, "the state holds the first attempt's training time"
     capsys.readouterr()
     resumed = train_stage(_data(), settings, MODEL, crashed, CPU)
     assert "resuming crash.pt from iteration 4" in capsys.readouterr().out, "a restart would give the same bytes"
@@ -123,11 +126,12 @@ def test_resumed_stage_equals_uninterrupted_bitwise(tmp_path: Path, monkeypatch:
     assert ref_meta["seed"] == 1 and ref_meta["stage"] == "ref"
     ref_meta.pop("stage"), new_meta.pop("stage")
     assert ref_meta == new_meta
-    curve = crashed.curve.read_text().splitlines()
-    assert curve[0].startswith("iteration,loss") and len(curve) == 2  # one row per 10 iterations, plus the last
-    untimed = [[line.rsplit(",", 1)[0] for line in job.curve.read_text().splitlines()] for job in (crashed,
-                                                                                              _job(tmp_path, "ref"))]
-    assert untimed[0] == untimed[1], "the resumed curve's losses equal the uninterrupted one's (images_per_s aside)"
+    curves = [list(csv.DictReader(job.curve.open())) for job in (crashed, _job(tmp_path, "ref"))]
+    assert len(curves[0]) == 1  # one row per 10 iterations, plus the last
+    assert (curves[0][0]["attempt"], curves[1][0]["attempt"]) == ("2", "1")
+    assert float(curves[0][0]["seconds"]) > saved["seconds"], "the last row counts both attempts' training time"
+    untimed = [[{k: v for k, v in row.items() if k not in CURVE_TIMING_FIELDS} for row in curve] for curve in curves]
+    assert untimed[0] == untimed[1], "the resumed curve's losses equal the uninterrupted one's (timing aside)"
 
 
 @pytest.mark.parametrize("change", ["code", "settings"])

@@ -4,6 +4,8 @@ The same trainer serves the baselines: Ground-only and the Oracle (`unlabelled_l
 Pseudo-Labeling (Ψ holds N_1's labels of every height) and ClassMix (`unlabelled_loss="classmix"`).
 A stage saves its resumable state every `checkpoint_every` iterations to a path outside its declared
 outputs; a restarted stage continues from it and ends with the same weights as an uninterrupted run.
+Its curve's `attempt` column counts the restarts and `seconds` the training time of every attempt so far
+(each earlier attempt up to its last saved state), so that a resumed job's cost is known.
 
 Mixed precision (`amp`: bf16 / fp16 autocast, fp16 with a GradScaler) is used on CUDA only. Under torchrun
 (`processes` > 1) the ranks train one DistributedDataParallel model: every rank draws the same global batch
@@ -50,7 +52,9 @@ from g2a.train.settings import ModelSettings, StageSettings
 from g2a.train.state import load_state, rng_state, save_state
 
 LOG_EVERY = 10
-CURVE_FIELDS = ("iteration", "loss", "loss_supervised", "loss_unlabelled", "lambda", "lr", "images_per_s")
+CURVE_FIELDS = ("iteration", "loss", "loss_supervised", "loss_unlabelled", "lambda", "lr", "images_per_s",
+                "seconds", "attempt")
+CURVE_TIMING_FIELDS = ("images_per_s", "seconds", "attempt")  # what differs between runs of the same stage
 
 
 @dataclass
@@ -94,6 +98,13 @@ class _Run:
     iteration: int = 0
     curve: list[dict[str, float]] = field(default_factory=list)
     window: list[tuple[float, float, float]] = field(default_factory=list)  # losses since the last curve row
+    attempt: int = 1  # 2 after one resume, ...
+    seconds_before: float = 0.0  # training time of the earlier attempts, each up to its last saved state
+    attempt_started: float = field(default_factory=time.perf_counter)
+
+    def seconds(self) -> float:
+        """Training time of every attempt so far, this one up to now."""
+        return self.seconds_before + time.perf_counter() - self.attempt_started
 
     @property
     def network(self) -> nn.Module:
@@ -219,7 +230,7 @@ def _loop(run: _Run, data: StageData, settings: StageSettings, job: StageJob, ke
         if run.iteration % LOG_EVERY == 0 or run.iteration == total:
             elapsed = max(time.perf_counter() - started, 1e-9)
             window, images_in_window = _over_ranks(run.window, images_in_window, run.world)
-            row = _curve_row(run.iteration, window, weight, lr, images_in_window / elapsed)
+            row = _curve_row(run.iteration, window, weight, lr, images_in_window / elapsed, run)
             run.curve.append(row)
             bar.set_postfix(loss=f"{row['loss']:.3f}", img_s=f"{row['images_per_s']:.1f}")
             run.window, images_in_window, started = [], 0, time.perf_counter()
@@ -248,7 +259,7 @@ def _over_ranks(window: list[tuple[float, float, float]], images: int,
 
 
 def _curve_row(iteration: int, window: list[tuple[float, float, float]], weight: float, lr: float,
-               images_per_s: float) -> dict[str, float]:
+               images_per_s: float, run: _Run) -> dict[str, float]:
     count = max(len(window), 1)
     return {
         "iteration": iteration,
@@ -258,6 +269,8 @@ def _curve_row(iteration: int, window: list[tuple[float, float, float]], weight:
         "lambda": weight,
         "lr": lr,
         "images_per_s": images_per_s,
+        "seconds": run.seconds(),
+        "attempt": run.attempt,
     }
 
 

@@ -7,6 +7,7 @@ each rank restores its own. Weights, optimiser, GradScaler, samplers and curve a
 from __future__ import annotations
 
 import pickle
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -25,7 +26,8 @@ def rng_state(run: _Run) -> dict[str, Any]:
 
 
 def save_state(path: Path, key: str, run: _Run, ranks: list[dict[str, Any]] | None = None) -> None:
-    """Write everything a resume needs: weights, optimiser, GradScaler, RNG states, sampler positions, curve.
+    """Write everything a resume needs: weights, optimiser, GradScaler, RNG states, sampler positions, curve,
+    and the training time and attempt so far.
 
     `ranks`: every rank's `rng_state` (default: this process's alone).
     """
@@ -42,6 +44,8 @@ def save_state(path: Path, key: str, run: _Run, ranks: list[dict[str, Any]] | No
         "unlabelled_sampler": None if run.unlabelled_sampler is None else run.unlabelled_sampler.state_dict(),
         "curve": run.curve,
         "window": run.window,  # the losses the next curve row averages: a resumed curve equals an uninterrupted one
+        "seconds": run.seconds(),
+        "attempt": run.attempt,
     }
     with atomic_path(path) as tmp:
         torch.save(state, tmp)
@@ -74,6 +78,8 @@ def load_state(path: Path, key: str, run: _Run) -> bool:
     run.iteration = int(state["iteration"])
     run.curve = list(state["curve"])
     run.window = [tuple(losses) for losses in state.get("window", [])]
+    run.seconds_before, run.attempt = float(state["seconds"]), int(state["attempt"]) + 1
+    run.attempt_started = time.perf_counter()
     return True
 
 

@@ -17,7 +17,7 @@
 #   6. runs the same target with profiles/default in a second folder, at the same time as step 5 (the Slurm
 #      run waits on sbatch and squeue most of its time);
 #   7. compares checkpoints and the eval CSV byte for byte (provenance line included), and the training
-#      curves in every column but images_per_s (a throughput, which differs from run to run);
+#      curves in every column but their timing (images_per_s, seconds, attempt: they differ from run to run);
 #   8. on any exit: cancels its jobs, stops the daemons it started (by their pids) and removes the folder.
 #
 # Exit codes: 0 PASS; 1 FAIL (the two runs differ); 2 the cluster did not come up; 3 a workflow run
@@ -417,12 +417,15 @@ LOCAL_S=$(<"$TMP/local-seconds")
 log "local run done in ${LOCAL_S}s"
 
 # --- 7. compare -----------------------------------------------------------------------------------------------
-same_curve() {  # two training curves: equal in every column but images_per_s (a wall-clock throughput)
+same_curve() {  # two training curves: equal in every column but their timing (g2a's CURVE_TIMING_FIELDS)
     python - "$1" "$2" <<'PY'
 import csv
 import sys
 
-a, b = ([{k: v for k, v in row.items() if k != "images_per_s"} for row in csv.DictReader(open(p))] for p in sys.argv[1:])
+from g2a.train.stage import CURVE_TIMING_FIELDS
+
+a, b = ([{k: v for k, v in row.items() if k not in CURVE_TIMING_FIELDS} for row in csv.DictReader(open(p))]
+        for p in sys.argv[1:])
 sys.exit(0 if a == b and a else 1)
 PY
 }
@@ -433,7 +436,7 @@ while IFS= read -r rel; do
     if [[ ! -f $SLURM_DIR/$rel ]]; then
         differ+=("$rel (missing in the Slurm run)")
     elif [[ $rel == *.curve.csv ]]; then
-        same_curve "$LOCAL_DIR/$rel" "$SLURM_DIR/$rel" || differ+=("$rel (beyond images_per_s)")
+        same_curve "$LOCAL_DIR/$rel" "$SLURM_DIR/$rel" || differ+=("$rel (beyond its timing)")
     elif ! cmp -s "$LOCAL_DIR/$rel" "$SLURM_DIR/$rel"; then
         differ+=("$rel")
     fi
@@ -447,6 +450,6 @@ if [[ ${#differ[@]} -gt 0 ]]; then
     printf '  differs: %s\n' "${differ[@]}"
     die 1 "${#differ[@]} of $compared outputs differ between $SLURM_DIR and $LOCAL_DIR"
 fi
-log "$compared outputs identical: N1..N$LAST_STAGE checkpoints and $TARGET byte for byte, curves but for images_per_s"
+log "$compared outputs identical: N1..N$LAST_STAGE checkpoints and $TARGET byte for byte, curves but for their timing"
 log "wall times: Slurm run ${SLURM_S}s, local run ${LOCAL_S}s, whole script $(($(date +%s) - START))s"
 echo "PASS"
