@@ -5,24 +5,39 @@ from where results/ stands now, one invocation of `snakemake --profile profiles/
 start to end, scheduling and Snakemake's own start included. Only a run that ends with every job done is
 written; a failed or interrupted one prints why and writes nothing.
 
+With --segments FILE a run may be killed and resumed (the same command again): each invocation adds a
+segment to FILE (start, end, seconds, jobs planned, outcome) and keeps its end current every 30 s, so that a
+segment killed with its machine or session keeps its time to within 30 s. When a run ends with every job
+done, its wall time is the sum of its segments (the time between them not counted) and the table says how
+many there were.
+
 Example (one seed's main table at the default, from an empty results/):
   python benchmarks/timed_run.py results/synth/paper/main_table.csv --markdown docs/default/one_seed_wall.md \\
       -- --configfile config/one_seed.yaml
+  python benchmarks/timed_run.py results/synth/paper/index.md --segments results/paper_wall.tsv \\
+      --markdown results/paper_wall.md    # again after a kill, until it ends
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import os
 import re
 import subprocess
 import sys
+import threading
 import time
-from datetime import UTC, datetime
+from collections.abc import Callable
+from dataclasses import dataclass
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
 from g2a.device import cpu_model
 
 SNAKEMAKE = str(Path(sys.executable).with_name("snakemake"))
+SEGMENT_FIELDS = ("start", "end", "seconds", "jobs", "outcome")
+HEARTBEAT_S = 30.0
 
 
 def parse_args() -> argparse.Namespace:
@@ -30,6 +45,8 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("targets", nargs="+", help="Snakemake targets; after `--`, Snakemake's own options")
     parser.add_argument("--workdir", type=Path, default=Path("."), help="checkout holding results/")
     parser.add_argument("--markdown", type=Path, help="also write the table here (e.g. for a README include block)")
+    parser.add_argument("--segments", type=Path,
+                        help="TSV of this run's segments: time a run that is killed and resumed (see above)")
     args, rest = parser.parse_known_args()
     args.snakemake_args = [a for a in rest if a != "--"]
     return args
@@ -42,15 +59,98 @@ def jobs_to_run(dry_run_output: str) -> int:
 
 
 def wall_table(targets: list[str], snakemake_args: list[str], jobs: int, start: datetime, seconds: float,
-               cpu: str) -> list[str]:
-    """Markdown lines: what ran, on what, when, and how long."""
+               cpu: str, segments: list[Segment] | None = None) -> list[str]:
+    """Markdown lines: what ran, on what, when, and how long (with `segments`, the last one's end and a line
+    on how many there were)."""
     command = " ".join(["snakemake --profile profiles/default", *targets, *snakemake_args])
-    end = datetime.fromtimestamp(start.timestamp() + seconds, tz=UTC)
-    return [
+    end = segments[-1].end if segments else datetime.fromtimestamp(start.timestamp() + seconds, tz=UTC)
+    lines = [
         "| command | jobs | cpu | start (UTC) | end (UTC) | wall min |",
         "|---|---|---|---|---|---|",
         f"| `{command}` | {jobs} | {cpu} | {start:%Y-%m-%d %H:%M} | {end:%Y-%m-%d %H:%M} | {seconds / 60:.1f} |",
     ]
+    if segments and len(segments) > 1:
+        killed = sum(s.outcome != "done" for s in segments[:-1])
+        lines += ["", f"In {len(segments)} segments ({killed} killed or failed and resumed): wall min is their sum, "
+                      "the time between them not counted; "
+                      + "; ".join(f"{s.start:%Y-%m-%d %H:%M}–{s.end:%H:%M} {s.seconds / 60:.1f} min, {s.jobs} jobs "
+                                  f"planned, {s.outcome}" for s in segments)]
+    return lines
+
+
+@dataclass
+class Segment:
+    """One invocation of a run that may be killed and resumed."""
+
+    start: datetime
+    seconds: float
+    jobs: int  # planned at its start
+    outcome: str  # running (while it runs, or killed without a word), killed, failed, done
+
+    @property
+    def end(self) -> datetime:
+        return self.start + timedelta(seconds=self.seconds)
+
+
+def read_segments(path: Path) -> list[Segment]:
+    """The segments in `path` (none if it does not exist)."""
+    if not path.is_file():
+        return []
+    with path.open(newline="") as handle:
+        rows = list(csv.DictReader(handle, delimiter="\t"))
+    try:
+        return [Segment(datetime.fromisoformat(r["start"]), float(r["seconds"]), int(r["jobs"]), r["outcome"])
+                for r in rows]
+    except (KeyError, TypeError, ValueError) as error:
+        sys.exit(f"{path}: not a segments file of timed_run.py ({error}); name another file with --segments")
+
+
+def write_segments(path: Path, segments: list[Segment]) -> None:
+    """Write `path` whole, atomically (a kill mid-write leaves the previous version)."""
+    tmp = path.with_name(path.name + ".tmp")
+    with tmp.open("w", newline="") as handle:
+        writer = csv.writer(handle, delimiter="\t", lineterminator="\n")
+        writer.writerow(SEGMENT_FIELDS)
+        for s in segments:
+            writer.writerow([s.start.isoformat(timespec="seconds"), s.end.isoformat(timespec="seconds"),
+                             f"{s.seconds:.1f}", s.jobs, s.outcome])
+    os.replace(tmp, path)
+
+
+def timed_segment(path: Path, jobs: int, run: Callable[[], int],
+                  heartbeat_s: float = HEARTBEAT_S) -> tuple[int, list[Segment]]:
+    """Run one segment, recorded in `path` and its end kept current every `heartbeat_s`: (return code of
+    `run`, every segment of the run). A segment left `running` by an earlier invocation was killed."""
+    segments = read_segments(path)
+    if segments and segments[-1].outcome == "done":
+        sys.exit(f"{path} holds a run that ended with every job done; name another file with --segments, or "
+                 "delete it to time a new run")
+    segments = [Segment(s.start, s.seconds, s.jobs, "killed" if s.outcome == "running" else s.outcome)
+                for s in segments]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    current = Segment(datetime.now(UTC), 0.0, jobs, "running")
+    segments.append(current)
+    began, stop, lock = time.monotonic(), threading.Event(), threading.Lock()
+
+    def record(outcome: str = "running") -> None:
+        with lock:
+            current.seconds, current.outcome = time.monotonic() - began, outcome
+            write_segments(path, segments)
+
+    def heartbeat() -> None:
+        while not stop.wait(heartbeat_s):
+            record()
+
+    record()
+    beat = threading.Thread(target=heartbeat, daemon=True)
+    beat.start()
+    try:
+        code = run()
+    finally:
+        stop.set()
+        beat.join()
+    record("done" if code == 0 else "failed")
+    return code, segments
 
 
 def main() -> None:
@@ -60,16 +160,23 @@ def main() -> None:
     if dry.returncode != 0:
         sys.exit(f"{' '.join(base)} -n failed in {args.workdir}:\n{dry.stdout[-2000:]}{dry.stderr[-2000:]}")
     jobs = jobs_to_run(dry.stdout + dry.stderr)
-    if jobs == 0:
+    resuming = bool(args.segments) and any(s.outcome != "done" for s in read_segments(args.segments))
+    if jobs == 0 and not resuming:  # a resumed run whose last segment was killed after its last job ends here
         sys.exit(f"nothing to run for {' '.join(args.targets)} in {args.workdir}: its outputs are up to date, so "
                  "there is nothing to time; run it where results/ lacks them (a fresh checkout)")
     start, began = datetime.now(UTC), time.monotonic()
-    done = subprocess.run(base, cwd=args.workdir)
-    seconds = time.monotonic() - began
-    if done.returncode != 0:
-        sys.exit(f"snakemake exited {done.returncode} after {seconds / 60:.1f} min: not a finished run, nothing "
-                 "written; rerun this command after fixing the failed job (finished jobs are kept)")
-    lines = wall_table(args.targets, args.snakemake_args, jobs, start, seconds, cpu_model())
+    segments = None
+    if args.segments:
+        code, segments = timed_segment(args.segments, jobs, lambda: subprocess.run(base, cwd=args.workdir).returncode)
+        start, seconds, jobs = segments[0].start, sum(s.seconds for s in segments), segments[0].jobs
+    else:
+        code = subprocess.run(base, cwd=args.workdir).returncode
+        seconds = time.monotonic() - began
+    if code != 0:
+        sys.exit(f"snakemake exited {code} after {(time.monotonic() - began) / 60:.1f} min: not a finished run, "
+                 "nothing written; rerun this command after fixing the failed job (finished jobs are kept"
+                 + (f", and {args.segments} counts this segment)" if args.segments else ")"))
+    lines = wall_table(args.targets, args.snakemake_args, jobs, start, seconds, cpu_model(), segments)
     print("\n".join(lines))
     if args.markdown:
         args.markdown.parent.mkdir(parents=True, exist_ok=True)

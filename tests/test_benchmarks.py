@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import importlib.util
+import sys
+import time
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -16,6 +18,7 @@ def load(name: str):
     """A benchmarks/<name>.py script as a module."""
     spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # dataclasses look their module up there
     spec.loader.exec_module(module)
     return module
 
@@ -48,6 +51,34 @@ def test_timed_run_table_holds_the_command_and_its_wall_minutes() -> None:
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells == ["`snakemake --profile profiles/default results/synth/paper/main_table.csv --configfile "
                      "config/one_seed.yaml`", "49", "AMD EPYC", "2026-12-17 06:00", "2026-12-17 07:15", "75.5"]
+
+
+def test_timed_run_sums_the_segments_of_a_killed_and_resumed_run(tmp_path: Path) -> None:
+    """--segments: a segment left `running` was killed (its time as of its last heartbeat); the run's wall time
+    is the sum of its segments; the end is written while it runs; a finished run's file is not reused."""
+    timed_run = load("timed_run")
+    segments = tmp_path / "wall.tsv"
+    start = datetime(2026, 12, 18, 16, 8, 3, tzinfo=UTC)
+    timed_run.write_segments(segments, [timed_run.Segment(start, 9000.0, 256, "running")])  # as a kill leaves it
+    seen = []
+
+    def run() -> int:  # the heartbeat rewrites the file while snakemake runs
+        time.sleep(0.3)
+        seen.append(timed_run.read_segments(segments))
+        return 1
+
+    code, done = timed_run.timed_segment(segments, 220, run, heartbeat_s=0.05)
+    assert code == 1 and [s.outcome for s in done] == ["killed", "failed"]
+    assert seen[0][-1].outcome == "running" and seen[0][-1].seconds >= 0.2
+    code, done = timed_run.timed_segment(segments, 30, lambda: 0, heartbeat_s=0.05)
+    assert code == 0 and [s.outcome for s in timed_run.read_segments(segments)] == ["killed", "failed", "done"]
+    assert [s.jobs for s in done] == [256, 220, 30] and done[0].end == datetime(2026, 12, 18, 18, 38, 3, tzinfo=UTC)
+    lines = timed_run.wall_table(["results/synth/paper/index.md"], [], 256, start,
+                                 sum(s.seconds for s in done), "AMD EPYC", done)
+    assert lines[2].split(" | ")[-1] == "150.0 |"  # 9000 s and two short segments
+    assert lines[-1].startswith("In 3 segments (2 killed or failed and resumed): wall min is their sum")
+    with pytest.raises(SystemExit, match="ended with every job done"):
+        timed_run.timed_segment(segments, 0, lambda: 0)
 
 
 def test_job_times_reads_benchmarks_below_another_root(tmp_path: Path) -> None:
