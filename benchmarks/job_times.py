@@ -5,10 +5,10 @@ adaptability baselines, tables) and by kind of job (training, pseudo-labelling, 
 The sum is what the target would take run in one go with one job at a time, from jobs that may have run on
 different days; a job never run shows up as missing, not as zero. A training job that was killed and
 resumed wrote its benchmark file in its last attempt only: the training time of its earlier attempts, each
-up to its last saved state, is read from its curve (`seconds` of the last row before the last `attempt`)
-and added. What an attempt did after its last saved state, and its start-up, is lost work and not counted.
-Run it in the checkout that holds results/, or name with --results-in a folder holding another results/
-(an archive of `g2a archive`).
+up to its last saved state, is read from its curve (`earlier_attempts_seconds`, g2a.train.curve) and added,
+here and to the measured times that --estimate takes its medians from. What an attempt did after its last
+saved state, and its start-up, is lost work and not counted. Run it in the checkout that holds results/, or
+name with --results-in a folder holding another results/ (an archive of `g2a archive`).
 
 With --estimate, each job not run yet is given the median time of the same job measured elsewhere in the
 folder: first the same job of another seed (seed 1's no_mixview train_5 for seed 2's), then any job of its
@@ -32,7 +32,10 @@ import statistics
 import subprocess
 import sys
 from collections import defaultdict
+from collections.abc import Mapping
 from pathlib import Path
+
+from g2a.train.curve import earlier_attempts_seconds
 
 SNAKEMAKE = str(Path(sys.executable).with_name("snakemake"))
 KINDS = ("train", "pseudolabel", "eval", "other")
@@ -64,15 +67,19 @@ def target_jobs(targets: list[str], snakemake_args: list[str], workdir: Path) ->
 
 
 def jobs_in_dry_run(text: str) -> dict[Path, Path | None]:
-    """{benchmark: curve or None} of every job block (`rule NAME:` to the next) of a dry run's output."""
+    """{benchmark: curve or None} of every job block (`rule NAME:` to the next, indented in a group job) of a
+    dry run's output."""
     jobs: dict[Path, Path | None] = {}
-    for block in re.split(r"^(?:local)?(?:rule|checkpoint) \S+:$", text, flags=re.MULTILINE)[1:]:
-        benchmark = re.search(r"^\s*benchmark: (\S+)$", block, flags=re.MULTILINE)
-        if benchmark is None:
+    for block in re.split(r"^\s*(?:local)?(?:rule|checkpoint) \S+:$", text, flags=re.MULTILINE)[1:]:
+        benchmarks = re.findall(r"^\s*benchmark: (\S+)$", block, flags=re.MULTILINE)
+        if len(benchmarks) > 1:
+            sys.exit(f"a job block of the dry run names {len(benchmarks)} benchmark files ({', '.join(benchmarks)}): "
+                     "job_times.py cannot tell the jobs apart; report this with the Snakemake version")
+        if not benchmarks:
             continue
         outputs = re.search(r"^\s*output: (.+)$", block, flags=re.MULTILINE)
         curves = [p for p in (outputs.group(1).split(", ") if outputs else []) if p.endswith(".curve.csv")]
-        jobs[Path(benchmark.group(1))] = Path(curves[0]) if curves else None
+        jobs[Path(benchmarks[0])] = Path(curves[0]) if curves else None
     return dict(sorted(jobs.items()))
 
 
@@ -85,15 +92,11 @@ def job_seconds(tsv: Path) -> float:
     return statistics.fmean(float(row["s"]) for row in rows)
 
 
-def earlier_attempts_seconds(curve: Path) -> float:
-    """Training seconds of a resumed stage's attempts before its last: `seconds` of the curve's last row of an
-    earlier attempt (0 for a curve of one attempt, or one written before curves had the columns)."""
-    with curve.open(newline="") as handle:
-        rows = list(csv.DictReader(line for line in handle if not line.startswith("#")))
-    if not rows or "attempt" not in rows[0]:
-        return 0.0
-    last = rows[-1]["attempt"]
-    return max((float(row["seconds"]) for row in rows if row["attempt"] != last), default=0.0)
+def measured_seconds(root: Path, benchmark: Path, curves: Mapping[Path, Path | None]) -> float:
+    """A run job's time: its benchmark's, plus its earlier attempts' from its curve if it was resumed."""
+    curve = curves.get(benchmark)
+    earlier = earlier_attempts_seconds(root / curve) if curve and (root / curve).is_file() else 0.0
+    return job_seconds(root / benchmark) + earlier
 
 
 def group_of(benchmark: Path) -> tuple[str, str]:
@@ -138,12 +141,12 @@ def job_key(benchmark: Path) -> str:
 Medians = tuple[dict[str, float], dict[str, float], dict[str, float]]
 
 
-def measured_medians(root: Path, dataset: str) -> Medians:
-    """Median seconds of every job measured under root/results/<dataset>/benchmarks/: by job (`job_key`), by
-    file stem and by class."""
+def measured_medians(root: Path, dataset: str, curves: Mapping[Path, Path | None]) -> Medians:
+    """Median seconds of every job measured under root/results/<dataset>/benchmarks/ (a resumed job of the
+    target with its earlier attempts): by job (`job_key`), by file stem and by class."""
     found: tuple[dict[str, list[float]], ...] = (defaultdict(list), defaultdict(list), defaultdict(list))
     for tsv in (root / "results" / dataset / "benchmarks").rglob("*.tsv"):
-        seconds = job_seconds(tsv)
+        seconds = measured_seconds(root, tsv.relative_to(root), curves)
         for table, key in zip(found, (job_key(tsv), tsv.stem, job_class(tsv.stem)), strict=True):
             table[key].append(seconds)
     by_key, by_stem, by_class = ({k: statistics.median(v) for k, v in table.items()} for table in found)
@@ -151,7 +154,7 @@ def measured_medians(root: Path, dataset: str) -> Medians:
 
 
 def time_table(benchmarks: list[Path], root: Path, estimate: bool = False,
-               curves: dict[Path, Path | None] | None = None) -> list[str]:
+               curves: Mapping[Path, Path | None] | None = None) -> list[str]:
     """Markdown lines: jobs, missing jobs and minutes of each kind per run, a total row and a summary line
     (with `estimate`, a column and a line for the missing jobs' estimated minutes).
 
@@ -163,22 +166,23 @@ def time_table(benchmarks: list[Path], root: Path, estimate: bool = False,
     estimated: dict[str, float] = defaultdict(float)
     medians: dict[str, Medians] = {}
     unknown, resumed, resumed_seconds = 0, 0, 0.0
+    curves = curves or {}
     for benchmark in benchmarks:
         run, kind = group_of(benchmark)
         seconds.setdefault(run, dict.fromkeys(KINDS, 0.0))
         jobs[run] += 1
         path = root / benchmark
         if path.is_file():
-            curve = (curves or {}).get(benchmark)
-            earlier = earlier_attempts_seconds(root / curve) if curve and (root / curve).is_file() else 0.0
-            seconds[run][kind] += job_seconds(path) + earlier
+            measured = measured_seconds(root, benchmark, curves)
+            earlier = measured - job_seconds(path)
+            seconds[run][kind] += measured
             resumed, resumed_seconds = resumed + (earlier > 0), resumed_seconds + earlier
             continue
         missing[run] += 1
         if estimate:
             dataset = benchmark.parts[benchmark.parts.index("benchmarks") - 1]
             if dataset not in medians:
-                medians[dataset] = measured_medians(root, dataset)
+                medians[dataset] = measured_medians(root, dataset, curves)
             by_key, by_stem, by_class = medians[dataset]
             guess = by_key.get(job_key(benchmark), by_stem.get(benchmark.stem, by_class.get(job_class(benchmark.stem))))
             if guess is None:

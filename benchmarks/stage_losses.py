@@ -15,9 +15,10 @@ Example (the method's chain of three seeds and ema_teacher's of seed 0):
 from __future__ import annotations
 
 import argparse
-import csv
 import re
 from pathlib import Path
+
+from g2a.train.curve import read_curve
 
 
 def stage_curves(chain: Path) -> dict[int, Path]:
@@ -31,8 +32,7 @@ def stage_curves(chain: Path) -> dict[int, Path]:
 
 def curve_rows(curve: Path) -> list[dict[str, str]]:
     """The logged windows of one stage's curve CSV (its provenance comment skipped)."""
-    with curve.open(newline="") as handle:
-        rows = list(csv.DictReader(line for line in handle if not line.startswith("#")))
+    rows = read_curve(curve)
     if not rows:
         raise SystemExit(f"{curve}: no rows; delete it and rerun the stage")
     return rows

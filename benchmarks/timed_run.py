@@ -2,14 +2,14 @@
 
 job_times.py adds up the benchmark files of jobs that may have run on different days; this runs the target
 from where results/ stands now, one invocation of `snakemake --profile profiles/default`, and times it
-start to end, scheduling and Snakemake's own start included. Only a run that ends with every job done is
-written; a failed or interrupted one prints why and writes nothing.
+start to end, scheduling and Snakemake's own start included. Only a run that ends with every job done
+writes its table; a failed or interrupted one prints why and writes none.
 
 With --segments FILE a run may be killed and resumed (the same command again): each invocation adds a
-segment to FILE (start, end, seconds, jobs planned, outcome) and keeps its end current every 30 s, so that a
-segment killed with its machine or session keeps its time to within 30 s. When a run ends with every job
-done, its wall time is the sum of its segments (the time between them not counted) and the table says how
-many there were.
+segment to FILE (start, end, seconds, jobs planned, outcome, CPU, command) and keeps its end current every
+30 s, so that a segment killed with its machine or session keeps its time to within 30 s. When a run ends
+with every job done, its wall time is the sum of its segments (the time between them not counted) and the
+table says how many there were, and on which CPUs. A file of another command is refused.
 
 Example (one seed's main table at the default, from an empty results/):
   python benchmarks/timed_run.py results/synth/paper/main_table.csv --markdown docs/default/one_seed_wall.md \\
@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import argparse
 import csv
-import os
+import dataclasses
 import re
 import subprocess
 import sys
@@ -34,9 +34,10 @@ from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
 from g2a.device import cpu_model
+from g2a.io import atomic_path
 
 SNAKEMAKE = str(Path(sys.executable).with_name("snakemake"))
-SEGMENT_FIELDS = ("start", "end", "seconds", "jobs", "outcome")
+SEGMENT_FIELDS = ("start", "end", "seconds", "jobs", "outcome", "cpu", "command")
 HEARTBEAT_S = 30.0
 
 
@@ -58,16 +59,23 @@ def jobs_to_run(dry_run_output: str) -> int:
     return int(found[-1]) if found else 0
 
 
+def display_command(targets: list[str], snakemake_args: list[str]) -> str:
+    """The Snakemake command line as the table shows it."""
+    return " ".join(["snakemake --profile profiles/default", *targets, *snakemake_args])
+
+
 def wall_table(targets: list[str], snakemake_args: list[str], jobs: int, start: datetime, seconds: float,
                cpu: str, segments: list[Segment] | None = None) -> list[str]:
-    """Markdown lines: what ran, on what, when, and how long (with `segments`, the last one's end and a line
-    on how many there were)."""
-    command = " ".join(["snakemake --profile profiles/default", *targets, *snakemake_args])
+    """Markdown lines: what ran, on what, when, and how long (with `segments`, the last one's end, every
+    segment's CPU and a line on how many there were)."""
     end = segments[-1].end if segments else datetime.fromtimestamp(start.timestamp() + seconds, tz=UTC)
+    if segments:
+        cpu = " + ".join(dict.fromkeys(s.cpu for s in segments))
     lines = [
         "| command | jobs | cpu | start (UTC) | end (UTC) | wall min |",
         "|---|---|---|---|---|---|",
-        f"| `{command}` | {jobs} | {cpu} | {start:%Y-%m-%d %H:%M} | {end:%Y-%m-%d %H:%M} | {seconds / 60:.1f} |",
+        f"| `{display_command(targets, snakemake_args)}` | {jobs} | {cpu} | {start:%Y-%m-%d %H:%M} "
+        f"| {end:%Y-%m-%d %H:%M} | {seconds / 60:.1f} |",
     ]
     if segments and len(segments) > 1:
         killed = sum(s.outcome != "done" for s in segments[:-1])
@@ -86,6 +94,8 @@ class Segment:
     seconds: float
     jobs: int  # planned at its start
     outcome: str  # running (while it runs, or killed without a word), killed, failed, done
+    cpu: str
+    command: str  # display_command and the folder it ran in
 
     @property
     def end(self) -> datetime:
@@ -99,36 +109,42 @@ def read_segments(path: Path) -> list[Segment]:
     with path.open(newline="") as handle:
         rows = list(csv.DictReader(handle, delimiter="\t"))
     try:
-        return [Segment(datetime.fromisoformat(r["start"]), float(r["seconds"]), int(r["jobs"]), r["outcome"])
-                for r in rows]
+        return [Segment(datetime.fromisoformat(r["start"]), float(r["seconds"]), int(r["jobs"]), r["outcome"],
+                        r["cpu"], r["command"]) for r in rows]
     except (KeyError, TypeError, ValueError) as error:
         sys.exit(f"{path}: not a segments file of timed_run.py ({error}); name another file with --segments")
 
 
 def write_segments(path: Path, segments: list[Segment]) -> None:
-    """Write `path` whole, atomically (a kill mid-write leaves the previous version)."""
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", newline="") as handle:
+    """Write `path` whole, atomically (a kill or a crash mid-write leaves the previous version)."""
+    with atomic_path(path) as tmp, tmp.open("w", newline="") as handle:
         writer = csv.writer(handle, delimiter="\t", lineterminator="\n")
         writer.writerow(SEGMENT_FIELDS)
         for s in segments:
             writer.writerow([s.start.isoformat(timespec="seconds"), s.end.isoformat(timespec="seconds"),
-                             f"{s.seconds:.1f}", s.jobs, s.outcome])
-    os.replace(tmp, path)
+                             f"{s.seconds:.1f}", s.jobs, s.outcome, s.cpu, s.command])
 
 
-def timed_segment(path: Path, jobs: int, run: Callable[[], int],
-                  heartbeat_s: float = HEARTBEAT_S) -> tuple[int, list[Segment]]:
-    """Run one segment, recorded in `path` and its end kept current every `heartbeat_s`: (return code of
-    `run`, every segment of the run). A segment left `running` by an earlier invocation was killed."""
+def earlier_segments(path: Path, command: str) -> list[Segment]:
+    """The segments of this run so far; a segment left `running` was killed. Refuses a finished run's file and
+    another command's."""
     segments = read_segments(path)
     if segments and segments[-1].outcome == "done":
         sys.exit(f"{path} holds a run that ended with every job done; name another file with --segments, or "
                  "delete it to time a new run")
-    segments = [Segment(s.start, s.seconds, s.jobs, "killed" if s.outcome == "running" else s.outcome)
-                for s in segments]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    current = Segment(datetime.now(UTC), 0.0, jobs, "running")
+    other = next((s.command for s in segments if s.command != command), None)
+    if other is not None:
+        sys.exit(f"{path} holds segments of another run ({other}), not of {command}; name another file with "
+                 "--segments")
+    return [dataclasses.replace(s, outcome="killed" if s.outcome == "running" else s.outcome) for s in segments]
+
+
+def timed_segment(path: Path, jobs: int, command: str, cpu: str, run: Callable[[], int],
+                  heartbeat_s: float = HEARTBEAT_S) -> tuple[int, list[Segment]]:
+    """Run one segment, recorded in `path` and its end kept current every `heartbeat_s`: (return code of
+    `run`, every segment of the run)."""
+    segments = earlier_segments(path, command)
+    current = Segment(datetime.now(UTC), 0.0, jobs, "running", cpu, command)
     segments.append(current)
     began, stop, lock = time.monotonic(), threading.Event(), threading.Lock()
 
@@ -144,12 +160,13 @@ def timed_segment(path: Path, jobs: int, run: Callable[[], int],
     record()
     beat = threading.Thread(target=heartbeat, daemon=True)
     beat.start()
+    code = None
     try:
         code = run()
     finally:
         stop.set()
         beat.join()
-    record("done" if code == 0 else "failed")
+        record("killed" if code is None else "done" if code == 0 else "failed")  # None: interrupted (Ctrl-C)
     return code, segments
 
 
@@ -160,21 +177,23 @@ def main() -> None:
     if dry.returncode != 0:
         sys.exit(f"{' '.join(base)} -n failed in {args.workdir}:\n{dry.stdout[-2000:]}{dry.stderr[-2000:]}")
     jobs = jobs_to_run(dry.stdout + dry.stderr)
-    resuming = bool(args.segments) and any(s.outcome != "done" for s in read_segments(args.segments))
+    command = f"{display_command(args.targets, args.snakemake_args)} (in {args.workdir.resolve()})"
+    resuming = bool(args.segments) and bool(earlier_segments(args.segments, command))
     if jobs == 0 and not resuming:  # a resumed run whose last segment was killed after its last job ends here
         sys.exit(f"nothing to run for {' '.join(args.targets)} in {args.workdir}: its outputs are up to date, so "
                  "there is nothing to time; run it where results/ lacks them (a fresh checkout)")
     start, began = datetime.now(UTC), time.monotonic()
     segments = None
     if args.segments:
-        code, segments = timed_segment(args.segments, jobs, lambda: subprocess.run(base, cwd=args.workdir).returncode)
+        code, segments = timed_segment(args.segments, jobs, command, cpu_model(),
+                                       lambda: subprocess.run(base, cwd=args.workdir).returncode)
         start, seconds, jobs = segments[0].start, sum(s.seconds for s in segments), segments[0].jobs
     else:
         code = subprocess.run(base, cwd=args.workdir).returncode
         seconds = time.monotonic() - began
     if code != 0:
         sys.exit(f"snakemake exited {code} after {(time.monotonic() - began) / 60:.1f} min: not a finished run, "
-                 "nothing written; rerun this command after fixing the failed job (finished jobs are kept"
+                 "no table written; rerun this command after fixing the failed job (finished jobs are kept"
                  + (f", and {args.segments} counts this segment)" if args.segments else ")"))
     lines = wall_table(args.targets, args.snakemake_args, jobs, start, seconds, cpu_model(), segments)
     print("\n".join(lines))

@@ -55,11 +55,13 @@ def test_timed_run_table_holds_the_command_and_its_wall_minutes() -> None:
 
 def test_timed_run_sums_the_segments_of_a_killed_and_resumed_run(tmp_path: Path) -> None:
     """--segments: a segment left `running` was killed (its time as of its last heartbeat); the run's wall time
-    is the sum of its segments; the end is written while it runs; a finished run's file is not reused."""
+    is the sum of its segments, on the CPUs they ran on; the end is written while it runs; an interrupted
+    segment is killed; a finished run's file, and another command's, are not reused."""
     timed_run = load("timed_run")
     segments = tmp_path / "wall.tsv"
+    command = "snakemake --profile profiles/default results/synth/paper/index.md (in /work/run)"
     start = datetime(2026, 12, 18, 16, 8, 3, tzinfo=UTC)
-    timed_run.write_segments(segments, [timed_run.Segment(start, 9000.0, 256, "running")])  # as a kill leaves it
+    timed_run.write_segments(segments, [timed_run.Segment(start, 9000.0, 256, "running", "Intel Xeon", command)])
     seen = []
 
     def run() -> int:  # the heartbeat rewrites the file while snakemake runs
@@ -67,18 +69,31 @@ def test_timed_run_sums_the_segments_of_a_killed_and_resumed_run(tmp_path: Path)
         seen.append(timed_run.read_segments(segments))
         return 1
 
-    code, done = timed_run.timed_segment(segments, 220, run, heartbeat_s=0.05)
+    code, done = timed_run.timed_segment(segments, 220, command, "AMD EPYC", run, heartbeat_s=0.05)
     assert code == 1 and [s.outcome for s in done] == ["killed", "failed"]
-    assert seen[0][-1].outcome == "running" and seen[0][-1].seconds >= 0.2
-    code, done = timed_run.timed_segment(segments, 30, lambda: 0, heartbeat_s=0.05)
-    assert code == 0 and [s.outcome for s in timed_run.read_segments(segments)] == ["killed", "failed", "done"]
-    assert [s.jobs for s in done] == [256, 220, 30] and done[0].end == datetime(2026, 12, 18, 18, 38, 3, tzinfo=UTC)
+    assert seen[0][-1].outcome == "running" and seen[0][-1].seconds > 0
+
+    def interrupted() -> int:
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        timed_run.timed_segment(segments, 40, command, "AMD EPYC", interrupted, heartbeat_s=0.05)
+    code, done = timed_run.timed_segment(segments, 30, command, "AMD EPYC", lambda: 0, heartbeat_s=0.05)
+    assert code == 0 and [s.outcome for s in timed_run.read_segments(segments)] == ["killed", "failed", "killed",
+                                                                                    "done"]
+    assert [s.jobs for s in done] == [256, 220, 40, 30] and done[0].end == datetime(2026, 12, 18, 18, 38, 3,
+                                                                                    tzinfo=UTC)
     lines = timed_run.wall_table(["results/synth/paper/index.md"], [], 256, start,
                                  sum(s.seconds for s in done), "AMD EPYC", done)
-    assert lines[2].split(" | ")[-1] == "150.0 |"  # 9000 s and two short segments
-    assert lines[-1].startswith("In 3 segments (2 killed or failed and resumed): wall min is their sum")
+    cells = [c.strip() for c in lines[2].strip("|").split("|")]
+    assert cells[2] == "Intel Xeon + AMD EPYC" and cells[-1] == "150.0"  # 9000 s and three short segments
+    assert lines[-1].startswith("In 4 segments (3 killed or failed and resumed): wall min is their sum")
     with pytest.raises(SystemExit, match="ended with every job done"):
-        timed_run.timed_segment(segments, 0, lambda: 0)
+        timed_run.timed_segment(segments, 0, command, "AMD EPYC", lambda: 0)
+    segments.unlink()
+    timed_run.timed_segment(segments, 5, command, "AMD EPYC", lambda: 1)
+    with pytest.raises(SystemExit, match="segments of another run"):
+        timed_run.timed_segment(segments, 5, command.replace("index.md", "main_table.csv"), "AMD EPYC", lambda: 0)
 
 
 def test_job_times_reads_benchmarks_below_another_root(tmp_path: Path) -> None:
@@ -118,8 +133,9 @@ localrule all:
 
 
 def test_job_times_adds_a_resumed_jobs_earlier_attempts_from_its_curve(tmp_path: Path) -> None:
-    """A job killed and resumed: its benchmark holds the last attempt, its curve's earlier attempt adds the
-    seconds of its last row (the state it resumed from); a curve of one attempt adds nothing."""
+    """A job killed and resumed: its benchmark holds the last attempt, its curve's earlier_attempts_seconds the
+    time before (the state it resumed from), in the table and in the estimate of the same job of another seed;
+    a curve of one attempt, or of before the column, adds nothing."""
     job_times = load("job_times")
     jobs = job_times.jobs_in_dry_run(JOB_BLOCKS)
     assert jobs == {Path("results/synth/benchmarks/eval_2.tsv"): None,
@@ -129,16 +145,20 @@ def test_job_times_adds_a_resumed_jobs_earlier_attempts_from_its_curve(tmp_path:
         (tmp_path / "results/synth/benchmarks" / name).write_text(f"s\th:m:s\n{seconds}\t0:01:00\n")
     curve = tmp_path / "results/synth/ours/N2.curve.csv"
     curve.parent.mkdir(parents=True)
-    curve.write_text("iteration,loss,seconds,attempt\n10,0.9,40.0,1\n20,0.8,80.0,1\n30,0.7,110.0,2\n")
-    assert job_times.earlier_attempts_seconds(curve) == 80.0
+    curve.write_text("iteration,loss,seconds,attempt,earlier_attempts_seconds\n10,0.9,84.0,2,80.0\n")
     lines = job_times.time_table(list(jobs), tmp_path, curves=jobs)
     assert lines[2] == "| train.seed (chain, baselines, data) | 2 | 0 | 3.0 | 0.0 | 0.5 | 0.0 | 3.5 |"  # 100 + 80 s
     assert lines[-1] == ("2 jobs, 0 not run yet; measured jobs add up to 0.06 h (210 s), 80 s of it earlier "
                          "attempts of 1 resumed jobs")
-    curve.write_text("iteration,loss,seconds,attempt\n10,0.9,40.0,1\n20,0.8,80.0,1\n")
-    assert job_times.earlier_attempts_seconds(curve) == 0.0
+    other_seed = Path("results/synth/benchmarks/seeds/1/ours/train_2.tsv")
+    estimated = job_times.time_table([*jobs, other_seed], tmp_path, estimate=True, curves=jobs)
+    assert estimated[2] == "| seeds/1 | 1 | 1 | 0.0 | 0.0 | 0.0 | 0.0 | 0.0 | 3.0 |"  # as seed 0's, 180 s
+    curve.write_text("iteration,loss,seconds,attempt,earlier_attempts_seconds\n10,0.9,4.0,1,0.0\n")
+    assert job_times.time_table(list(jobs), tmp_path, curves=jobs)[-1].endswith("(130 s)")
     curve.write_text("iteration,loss,images_per_s\n10,0.9,30.0\n")  # a curve of before the columns
-    assert job_times.earlier_attempts_seconds(curve) == 0.0
+    assert job_times.time_table(list(jobs), tmp_path, curves=jobs)[-1].endswith("(130 s)")
+    with pytest.raises(SystemExit, match="names 2 benchmark files"):
+        job_times.jobs_in_dry_run(JOB_BLOCKS.replace("    reason: Forced", "    benchmark: b.tsv\n    reason: Forced"))
 
 
 def test_job_times_estimates_a_missing_job_from_the_same_job_measured_elsewhere(tmp_path: Path) -> None:

@@ -44,7 +44,7 @@ from g2a.config import COMMON_ENCODERS, check_config, check_encoder, load_config
 from g2a.data.shard import read_label_shard
 from g2a.errors import ConfigError, G2AError
 from g2a.models import build_model, checkpoint_provenance, load_checkpoint, save_checkpoint
-from g2a.train.stage import CURVE_TIMING_FIELDS
+from g2a.train.curve import read_curve, untimed
 
 COUNTS = {"kill points": 0, "kill points survived": 0, "bad inputs tried": 0, "bad inputs refused": 0,
           "outputs lost": 0, "final-name files sampled": 0, "half-written files seen": 0}
@@ -467,8 +467,7 @@ def read_output(path: Path) -> object:
     if path.suffix == ".h5":
         with h5py.File(path, "r") as handle:
             return handle["labels"][...].tobytes(), handle.attrs["producer_checkpoint_sha256"]
-    rows = list(csv.DictReader(line for line in path.read_text().splitlines() if not line.startswith("#")))
-    return [{k: v for k, v in row.items() if k not in CURVE_TIMING_FIELDS} for row in rows]  # timing varies
+    return untimed(read_curve(path))  # timing varies
 
 
 def reference_seconds(workdir: Path) -> dict[str, float]:

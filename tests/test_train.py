@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
 
 import numpy as np
@@ -12,10 +11,11 @@ import torch
 from g2a.errors import ConfigError
 from g2a.models import load_checkpoint
 from g2a.train import stage as stage_module
+from g2a.train.curve import earlier_attempts_seconds, read_curve, untimed
 from g2a.train.pools import EpochSampler, LabelledPool, UnlabelledPool
 from g2a.train.schedule import ema_decay, mixview_weight, poly_lr, unlabelled_loss_weight
 from g2a.train.settings import ModelSettings, StageSettings, stage_settings
-from g2a.train.stage import CURVE_TIMING_FIELDS, StageData, StageJob, train_stage
+from g2a.train.stage import StageData, StageJob, train_stage
 
 CPU = torch.device("cpu")
 
@@ -126,12 +126,13 @@ def test_resumed_stage_equals_uninterrupted_bitwise(tmp_path: Path, monkeypatch:
     assert ref_meta["seed"] == 1 and ref_meta["stage"] == "ref"
     ref_meta.pop("stage"), new_meta.pop("stage")
     assert ref_meta == new_meta
-    curves = [list(csv.DictReader(job.curve.open())) for job in (crashed, _job(tmp_path, "ref"))]
-    assert len(curves[0]) == 1  # one row per 10 iterations, plus the last
+    curves = [read_curve(job.curve) for job in (crashed, _job(tmp_path, "ref"))]
+    assert len(curves[0]) == 1  # one row per 10 iterations, plus the last: the resume came before any row
     assert (curves[0][0]["attempt"], curves[1][0]["attempt"]) == ("2", "1")
+    assert earlier_attempts_seconds(crashed.curve) == saved["seconds"], "what the resume carried over, exactly"
     assert float(curves[0][0]["seconds"]) > saved["seconds"], "the last row counts both attempts' training time"
-    untimed = [[{k: v for k, v in row.items() if k not in CURVE_TIMING_FIELDS} for row in curve] for curve in curves]
-    assert untimed[0] == untimed[1], "the resumed curve's losses equal the uninterrupted one's (timing aside)"
+    assert earlier_attempts_seconds(_job(tmp_path, "ref").curve) == 0.0
+    assert untimed(curves[0]) == untimed(curves[1]), "the resumed curve's losses equal the uninterrupted one's"
 
 
 @pytest.mark.parametrize("change", ["code", "settings"])

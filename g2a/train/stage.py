@@ -4,8 +4,8 @@ The same trainer serves the baselines: Ground-only and the Oracle (`unlabelled_l
 Pseudo-Labeling (Ψ holds N_1's labels of every height) and ClassMix (`unlabelled_loss="classmix"`).
 A stage saves its resumable state every `checkpoint_every` iterations to a path outside its declared
 outputs; a restarted stage continues from it and ends with the same weights as an uninterrupted run.
-Its curve's `attempt` column counts the restarts and `seconds` the training time of every attempt so far
-(each earlier attempt up to its last saved state), so that a resumed job's cost is known.
+Its curve (g2a.train.curve) records which attempt each row came from and the training time of every
+attempt, so that a resumed job's cost is known.
 
 Mixed precision (`amp`: bf16 / fp16 autocast, fp16 with a GradScaler) is used on CUDA only. Under torchrun
 (`processes` > 1) the ranks train one DistributedDataParallel model: every rank draws the same global batch
@@ -16,7 +16,6 @@ seeded generator for augmentation and mixing; rank 0 writes every file and all r
 from __future__ import annotations
 
 import copy
-import csv
 import dataclasses
 import time
 from dataclasses import dataclass, field
@@ -41,20 +40,16 @@ from g2a.distributed import (
     sum_over_ranks,
 )
 from g2a.errors import ConfigError
-from g2a.io import atomic_path, sha256_text
+from g2a.io import sha256_text
 from g2a.losses import cross_entropy
 from g2a.mixview import apply_mask, class_mix_mask, mixview
 from g2a.models import build_model, checkpoint_provenance, forward_padded, save_checkpoint
 from g2a.provenance import source_hash
+from g2a.train.curve import LOG_EVERY, write_curve
 from g2a.train.pools import EpochSampler, LabelledPool, UnlabelledPool
 from g2a.train.schedule import ema_decay, poly_lr, unlabelled_loss_weight
 from g2a.train.settings import ModelSettings, StageSettings
 from g2a.train.state import load_state, rng_state, save_state
-
-LOG_EVERY = 10
-CURVE_FIELDS = ("iteration", "loss", "loss_supervised", "loss_unlabelled", "lambda", "lr", "images_per_s",
-                "seconds", "attempt")
-CURVE_TIMING_FIELDS = ("images_per_s", "seconds", "attempt")  # what differs between runs of the same stage
 
 
 @dataclass
@@ -98,7 +93,7 @@ class _Run:
     iteration: int = 0
     curve: list[dict[str, float]] = field(default_factory=list)
     window: list[tuple[float, float, float]] = field(default_factory=list)  # losses since the last curve row
-    attempt: int = 1  # 2 after one resume, ...
+    attempt: int = 1  # 2 after one resume from a saved state, ...
     seconds_before: float = 0.0  # training time of the earlier attempts, each up to its last saved state
     attempt_started: float = field(default_factory=time.perf_counter)
 
@@ -271,6 +266,7 @@ def _curve_row(iteration: int, window: list[tuple[float, float, float]], weight:
         "images_per_s": images_per_s,
         "seconds": run.seconds(),
         "attempt": run.attempt,
+        "earlier_attempts_seconds": run.seconds_before,
     }
 
 
@@ -410,7 +406,4 @@ def _write_outputs(run: _Run, settings: StageSettings, model_settings: ModelSett
     )
     state = {k: v.detach().cpu().contiguous() for k, v in run.model.state_dict().items()}
     save_checkpoint(job.checkpoint, state, provenance)
-    with atomic_path(job.curve) as tmp, open(tmp, "w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=CURVE_FIELDS)
-        writer.writeheader()
-        writer.writerows(run.curve)
+    write_curve(job.curve, run.curve)

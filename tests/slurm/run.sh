@@ -17,7 +17,7 @@
 #   6. runs the same target with profiles/default in a second folder, at the same time as step 5 (the Slurm
 #      run waits on sbatch and squeue most of its time);
 #   7. compares checkpoints and the eval CSV byte for byte (provenance line included), and the training
-#      curves in every column but their timing (images_per_s, seconds, attempt: they differ from run to run);
+#      curves in every column but their timing (g2a.train.curve: they differ from run to run);
 #   8. on any exit: cancels its jobs, stops the daemons it started (by their pids) and removes the folder.
 #
 # Exit codes: 0 PASS; 1 FAIL (the two runs differ); 2 the cluster did not come up; 3 a workflow run
@@ -417,15 +417,14 @@ LOCAL_S=$(<"$TMP/local-seconds")
 log "local run done in ${LOCAL_S}s"
 
 # --- 7. compare -----------------------------------------------------------------------------------------------
-same_curve() {  # two training curves: equal in every column but their timing (g2a's CURVE_TIMING_FIELDS)
+same_curve() {  # two training curves: equal in every column but their timing (g2a.train.curve.untimed)
     python - "$1" "$2" <<'PY'
-import csv
 import sys
+from pathlib import Path
 
-from g2a.train.stage import CURVE_TIMING_FIELDS
+from g2a.train.curve import read_curve, untimed
 
-a, b = ([{k: v for k, v in row.items() if k not in CURVE_TIMING_FIELDS} for row in csv.DictReader(open(p))]
-        for p in sys.argv[1:])
+a, b = (untimed(read_curve(Path(p))) for p in sys.argv[1:])
 sys.exit(0 if a == b and a else 1)
 PY
 }
