@@ -143,7 +143,8 @@ ablations:                # chains beside the method: results/<ds>/ablations/<na
 
 variants: {}              # improvements beyond the paper: rows of the main table (results/<ds>/variants/<name>/);
   # none beat the paper's method by more than the seeds' spread here (README, "Beyond the paper"); each is an overlay adding its row:
-  # config/variant_ema.yaml (a mean teacher for MixView) and config/variant_confident.yaml, with --configfile
+  # config/variant_ema.yaml (a mean teacher for MixView), variant_confident, variant_zoom_out(_mild), variant_tta_labels
+  # and variant_flip_labels (config/variant_*.yaml), with --configfile
 
 paper:                    # the paper's tables and figures: snakemake --cores 2 results/synth/paper/index.md
   seeds: [0, 1, 2]        # the main table's rows are means over these train seeds (adaptability: train.seed)

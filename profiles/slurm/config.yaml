@@ -2,7 +2,7 @@
 #   snakemake --workflow-profile none --profile profiles/slurm results/synth/eval_N10.csv
 # (--workflow-profile none: else profiles/default, next to the Snakefile, is stacked on top of this profile
 #  and its `cores: 2` caps every job's threads -- and so its --cpus-per-task -- at 2.)
-# To adapt it to your cluster (README "Cluster"):
+# To adapt it to your cluster (README "Cluster and GPU"):
 #   partition  slurm_partition under default-resources (CPU jobs); the GPU partition in &gpu_job below
 #   account    delete slurm-no-account and add slurm_account: <account> under default-resources
 #   GPU type   gpu_model: <type> next to gpu: 1 (sbatch --gpus=<type>:1), or instead of both
@@ -21,7 +21,7 @@ printshellcmds: true
 slurm-no-account: true               # no account (plugin 2.8 still tries `sacct` to guess one, then goes without)
 slurm-status-command: squeue         # works without slurmdbd; the plugin's default is sacct
 slurm-init-seconds-before-status-checks: 5
-default-resources:                   # synth, prepare, inspect, plot and anything not listed below
+default-resources:                   # the partition of every job; memory and runtime of rules that set none
   slurm_partition: debug             # placeholder: your CPU partition
   mem_mb: 2000
   runtime: 30                        # minutes
@@ -65,7 +65,7 @@ set-resources:
     # gpu_model: a100                # your GPU type, if the cluster has several
     # slurm_partition: gpu           # your GPU partition, if it is not the default one
     mem_mb: 16000
-    runtime: 120                     # minutes; N_1 trains longest (2,400 iterations on the default, 75,000 in config/paper.yaml)
+    runtime: 120                     # minutes; N_1 trains longest on the default (2,400 iterations); config/paper.yaml: 75,000 each
   train_2: *gpu_job
   train_3: *gpu_job
   train_4: *gpu_job

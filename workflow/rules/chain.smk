@@ -1,5 +1,5 @@
 # The progressive chain (Algorithm 1): for each height i, pseudolabel_i -> train_i -> eval_i.
-# Stage 1 is Ground-only N_1 (height 1's ground truth, no MixView), shared by every chain.
+# Stage 1 is Ground-only N_1 (height 1's ground truth, no MixView), shared by every chain of a seed.
 # {chain} is "ours" (the method), "ablations/<v>" (config `ablations:`), "variants/<v>" (config `variants:`),
 # optionally followed by a seed folder seeds/<s> (alone: the method with train seed s). The main chain's
 # evals are results/{dataset}/eval_N{i}.csv, any other chain's results/{dataset}/<chain>/eval_N{i}.csv.
