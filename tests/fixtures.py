@@ -91,9 +91,13 @@ def sequence_names(layout: str, heights: Sequence[float]) -> list[str]:
 
 def make_airsim_fixture(root: Path, heights: Sequence[float] = (1, 2, 3), frames: int = 4,
                         size: tuple[int, int] = (24, 40), with_test: bool = True, seed: int = 0,
-                        test_frames: int | None = None) -> Path:
+                        test_frames: int | None = None, public: bool = False) -> Path:
     """An AirSim-Drone layout: <seq>/images, <seq>/semantic, <seq>.csv (2 columns, root-relative) per
-    height, and test/ with test/uav_test2.csv whose paths are relative to test/. 9 classes, ignore 9."""
+    height, and test/ with test/uav_test2.csv whose paths are relative to test/. 9 classes, ignore 9.
+
+    `public`: as the public code reads the data set: each <seq>.csv's rows relative to <seq>/, and the test
+    list at the root (uav_test2.csv), its rows relative to test/.
+    """
     root = Path(root)
     rng = np.random.default_rng(seed)
     for sequence in sequence_names("airsim", heights):
@@ -101,7 +105,8 @@ def make_airsim_fixture(root: Path, heights: Sequence[float] = (1, 2, 3), frames
         for i in range(frames):
             image, label = f"{sequence}/images/{i:06d}.png", f"{sequence}/semantic/{i:06d}.png"
             _write_frame(root, rng, image, label, size, AIRSIM_PALETTE, AIRSIM_IGNORE)
-            rows.append((image, label))
+            rows.append((image.removeprefix(f"{sequence}/"), label.removeprefix(f"{sequence}/")) if public
+                        else (image, label))
         write_csv(root / f"{sequence}.csv", rows)
     if with_test:
         rows = []
@@ -109,7 +114,7 @@ def make_airsim_fixture(root: Path, heights: Sequence[float] = (1, 2, 3), frames
             image, label = f"images/{i:06d}.png", f"semantic/{i:06d}.png"
             _write_frame(root / "test", rng, image, label, size, AIRSIM_PALETTE, AIRSIM_IGNORE)
             rows.append((image, label))
-        write_csv(root / AIRSIM_TEST_CSV, rows)
+        write_csv(root / (Path(AIRSIM_TEST_CSV).name if public else AIRSIM_TEST_CSV), rows)
     return root
 
 

@@ -7,11 +7,12 @@ import shutil
 from pathlib import Path
 
 import pytest
-from fixtures import write_csv
+from fixtures import fixture_config, make_airsim_fixture, write_csv
 
-from g2a.data.layouts import FrameRef, read_frame_list
+from g2a.config import dataset_spec
+from g2a.data.layouts import FrameRef, csv_path, read_frame_list
 from g2a.data.spec import DatasetSpec, FrameList
-from g2a.errors import DataError
+from g2a.errors import ConfigError, DataError
 
 
 def _error(spec: DatasetSpec, fl: FrameList) -> str:
@@ -37,6 +38,37 @@ def test_airsim_test_list_is_relative_to_its_folder(airsim_spec: DatasetSpec, ai
     assert [ref.listed for ref in refs][:2] == ["images/000000.png", "images/000001.png"]
     assert refs[0].image == airsim_root / "test/images/000000.png"
     assert refs[0].label == airsim_root / "test/semantic/000000.png"
+
+
+def test_the_public_codes_airsim_layout_resolves_with_the_default_lists(tmp_path: Path) -> None:
+    """As the public code reads AirSim-Drone: `car00.csv`'s rows relative to car00/ (the layout's default
+    base), the test list at the root as uav_test2.csv with rows relative to test/ (config.yaml's base)."""
+    root = make_airsim_fixture(tmp_path / "airsim", public=True)
+    config = fixture_config(root, "airsim")
+    config["datasets"]["fixture"]["test"] = {"csv": "test/uav_test2.csv", "base": "test"}
+    spec = dataset_spec(config, "fixture")
+    ground = read_frame_list(spec, spec.ground.train)
+    assert ground[0].listed == "images/000000.png" and ground[0].image == root / "car00/images/000000.png"
+    flight = spec.flight[0]
+    assert flight.train == flight.eval and flight.train.base == "uav02"
+    assert read_frame_list(spec, flight.eval)[0].label == root / "uav02/semantic/000000.png"
+    assert spec.test is not None and csv_path(spec, spec.test) == root / "uav_test2.csv"
+    assert read_frame_list(spec, spec.test)[0].image == root / "test/images/000000.png"
+    config["datasets"]["fixture"]["test"] = {"csv": "test/uav_test2.csv"}  # without the base
+    message = _error(dataset_spec(config, "fixture"), dataset_spec(config, "fixture").test)
+    assert "images/000000.png" in message and "`base`" in message
+
+
+def test_an_overridden_list_keeps_its_roles_defaults_and_a_clash_names_what_differs(tmp_path: Path) -> None:
+    """A flight height's train list named alone stays the same list as its eval (labelled, base); two lists of
+    one store name that differ say in what, and how to part them."""
+    config = fixture_config(make_airsim_fixture(tmp_path / "airsim", public=True), "airsim")
+    config["datasets"]["fixture"]["heights"][1]["train"] = "uav02.csv"
+    spec = dataset_spec(config, "fixture")
+    assert spec.flight[0].train == spec.flight[0].eval
+    config["datasets"]["fixture"]["heights"][1]["train"] = {"csv": "uav02.csv", "labelled": False}
+    with pytest.raises(ConfigError, match=r"labelled False / True.*own `name:`"):
+        dataset_spec(config, "fixture").frame_lists()
 
 
 def test_base_folder_is_tried_after_the_root(airsim_spec: DatasetSpec, airsim_root: Path) -> None:

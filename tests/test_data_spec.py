@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
+import yaml
 from fixtures import fixture_config
 
-from g2a.config import dataset_spec, load_config
+from g2a.config import dataset_spec, load_config, validate
 from g2a.errors import ConfigError
 
 
@@ -47,3 +49,13 @@ def test_repository_config_is_valid() -> None:
     for name in ("synth", "airsim", "airs"):
         spec = dataset_spec(config, name)
         assert spec.heights[0].height == 1 and len(spec.classes) == len(spec.palette)
+
+
+def test_the_readmes_own_data_example_is_a_valid_config() -> None:
+    """README "Data": the example of a data set of one's own validates and names the lists it says."""
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    block = re.search(r"```yaml\n(datasets:\n  mine:\n.*?)```", readme, flags=re.DOTALL)
+    assert block is not None, "README's own-data example"
+    spec = dataset_spec(validate({"results": "results", **yaml.safe_load(block.group(1))}), "mine")
+    assert [(fl.name, fl.labelled, fl.base) for fl in spec.frame_lists()] == [
+        ("ground_labelled", True, "ground"), ("h05_all", False, ""), ("h05_gt", True, "h05")]

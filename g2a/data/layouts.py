@@ -1,9 +1,11 @@
 """Read the CSV frame lists of the AirSim-Drone and AIRs-Street layouts into FrameRefs.
 
 A list has no header and one row per frame: the image path, then (for a labelled list) the label path.
-Paths are relative to the data set root; where a path is not found there, the list's `base` folder and
-then the list's own folder are tried (the public AirSim test list, `test/uav_test2.csv`, is relative to
-`test/`). Absolute paths are used as they are.
+A path is looked for under the data set root, then under the list's `base` folder, then beside the list:
+the AirSim-Drone lists `car00.csv`, `uavXX.csv` lie at the root, but the public code reads their rows as
+relative to the sequence folder (`car00/`, `uavXX/`: the layout's default `base`), and its test list's
+rows as relative to `test/`. Absolute paths are used as they are. A list not found where the config puts it
+is looked for at the root by its file name (the public code reads the test list as `uav_test2.csv` there).
 """
 
 from __future__ import annotations
@@ -40,8 +42,9 @@ def check_root(spec: DatasetSpec) -> Path:
 
 
 def csv_path(spec: DatasetSpec, fl: FrameList) -> Path:
-    """Where the CSV of a frame list lies."""
-    return Path(spec.root) / fl.csv
+    """Where the CSV of a frame list lies: `csv` under the root, else a file of its name at the root itself."""
+    listed, at_root = Path(spec.root) / fl.csv, Path(spec.root) / Path(fl.csv).name
+    return at_root if not listed.is_file() and at_root.is_file() else listed
 
 
 def read_frame_list(spec: DatasetSpec, fl: FrameList) -> list[FrameRef]:
@@ -123,7 +126,8 @@ def _resolve(listed: str, bases: list[Path], csv_file: Path, number: int, kind: 
     raise DataError(
         f"row {number}: {kind} file {listed!r} not found ({looked}){detail}{hint}",
         path=csv_file,
-        fix="restore the file (is the sequence folder complete?) or remove the row from the list",
+        fix="restore the file (is the sequence folder complete?) or remove the row from the list; if the "
+            "list's paths are relative to another folder, name it as the list's `base` in the config",
     )
 
 

@@ -70,9 +70,12 @@ class DatasetSpec:
             candidates.append(self.test)
         for fl in candidates:
             if fl.name in seen and seen[fl.name] != fl:
+                differ = [f"{k} {getattr(seen[fl.name], k)!r} / {getattr(fl, k)!r}" for k in ("csv", "labelled", "base")
+                          if getattr(seen[fl.name], k) != getattr(fl, k)]
                 raise ConfigError(
-                    f"data set {self.name!r}: two different frame lists share the store name {fl.name!r}",
-                    fix="give the lists distinct CSV file names",
+                    f"data set {self.name!r}: two different frame lists share the store name {fl.name!r} "
+                    f"({', '.join(differ)})",
+                    fix="give one of them its own `name:` in the config, or make the two entries the same list",
                 )
             seen.setdefault(fl.name, fl)
         return list(seen.values())
@@ -101,19 +104,24 @@ def _list(name_or_csv: str, labelled: bool, base: str = "") -> FrameList:
 def _default_lists(layout: str, sequence: str, is_ground: bool) -> tuple[FrameList, FrameList | None]:
     """The layout's default (train, eval) lists of one sequence, as the public data sets name them."""
     if layout == "airsim":
-        # AirSim-Drone labels every frame: one two-column list per sequence serves training and evaluation.
-        listed = _list(sequence, labelled=True)
+        # AirSim-Drone labels every frame: one two-column list per sequence serves training and evaluation;
+        # the public code reads its rows relative to the sequence folder (the root is tried first).
+        listed = _list(sequence, labelled=True, base=sequence)
         return listed, (None if is_ground else listed)
     if is_ground:  # AIRs-Street: 117 labelled ground frames
         return _list(f"{sequence}_labeled", labelled=True), None
     return _list(sequence, labelled=False), _list(f"{sequence}_test_gt", labelled=True)
 
 
-def _frame_list_from_config(entry: Any, labelled: bool, where: str) -> FrameList:
+def _frame_list_from_config(entry: Any, default: FrameList | None, labelled: bool, where: str) -> FrameList:
+    """A list the config names (a CSV path, or a mapping with `csv` and optionally `labelled`, `base`,
+    `name`); what it leaves out is the layout's default list's for that role (else `labelled`, the root)."""
+    labelled = default.labelled if default is not None else labelled
+    base = default.base if default is not None else ""
     if isinstance(entry, str):
-        return _list(entry, labelled)
+        return _list(entry, labelled, base)
     if isinstance(entry, dict) and "csv" in entry:
-        fl = _list(entry["csv"], bool(entry.get("labelled", labelled)), str(entry.get("base", "")))
+        fl = _list(entry["csv"], bool(entry.get("labelled", labelled)), str(entry.get("base", base)))
         return FrameList(name=entry.get("name", fl.name), csv=fl.csv, labelled=fl.labelled, base=fl.base)
     raise ConfigError(f"{where}: expected a CSV path or a mapping with 'csv'", fix="see config/config.yaml")
 
@@ -141,16 +149,18 @@ def dataset_from_config(name: str, entry: dict[str, Any], base_dir: str | Path =
         sequence = str(item["sequence"])
         train, evaluation = _default_lists(layout, sequence, is_ground=(k == 0))
         if "train" in item:
-            train = _frame_list_from_config(item["train"], labelled=(k == 0), where=f"{where}.heights[{k}].train")
+            train = _frame_list_from_config(item["train"], train, labelled=(k == 0),
+                                            where=f"{where}.heights[{k}].train")
         if "eval" in item:
-            evaluation = _frame_list_from_config(item["eval"], labelled=True, where=f"{where}.heights[{k}].eval")
+            evaluation = _frame_list_from_config(item["eval"], evaluation, labelled=True,
+                                                 where=f"{where}.heights[{k}].eval")
         heights.append(HeightSpec(float(item["height"]), sequence, train, evaluation))
     _check_heights(heights, where)
     if not heights[0].train.labelled:
         raise ConfigError(f"{where}.heights[0] (the ground view) must have a labelled list")
     test = None
     if entry.get("test"):
-        test = _frame_list_from_config(entry["test"], labelled=True, where=f"{where}.test")
+        test = _frame_list_from_config(entry["test"], None, labelled=True, where=f"{where}.test")
     root = Path(entry["root"])
     if not root.is_absolute():
         root = Path(base_dir) / root
