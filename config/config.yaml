@@ -58,23 +58,28 @@ datasets:
     layout: airs
     root: data/airs
     resolution: [270, 480]
-    classes: [Plant, Building, Road, Sky, Car, Sidewalk, Pedestrian, Motorcycle, Wall, Fence,
-              Traffic Sign, Traffic Light, Others]
+    # Class ids as the public code's AIRs display palette (test_airs.py) implies: its colours by id are those
+    # of Cityscapes' road, sidewalk, person, motorcycle, bicycle, building, wall, fence, traffic sign, traffic
+    # light, vegetation, sky, black; the code never names them, so ids 3 and 4 (Car, Motorcycle: blue and the
+    # two-wheeler colour) are the least sure. `g2a inspect airs` shows each class's pixel share and where it
+    # lies; correct the order here if yours differs. mIoU does not depend on the names.
+    classes: [Road, Sidewalk, Pedestrian, Car, Motorcycle, Building, Wall, Fence, Traffic Sign, Traffic Light,
+              Plant, Sky, Others]
     ignore_index: 255
-    palette:
-      - [0, 255, 0]
-      - [128, 128, 128]
-      - [255, 228, 196]
-      - [0, 0, 255]
-      - [255, 255, 0]
+    palette:              # the public code's display colours, by id
+      - [128, 64, 128]
       - [244, 35, 232]
       - [220, 20, 60]
-      - [0, 0, 230]
+      - [0, 0, 232]
+      - [119, 11, 32]
+      - [70, 70, 70]
       - [102, 102, 156]
-      - [255, 255, 255]
+      - [190, 153, 153]
       - [220, 220, 0]
       - [250, 170, 30]
-      - [0, 255, 255]
+      - [107, 142, 35]
+      - [70, 130, 180]
+      - [0, 0, 0]
     heights:
       - {height: 1, sequence: uav01}
       - {height: 2, sequence: uav02}
@@ -151,7 +156,8 @@ variants: {}              # improvements beyond the paper: rows of the main tabl
 paper:                    # the paper's tables and figures: snakemake --cores 2 results/synth/paper/index.md
   seeds: [0, 1, 2]        # the main table's rows are means over these train seeds (adaptability: train.seed)
   ablation_seeds: [0]     # the ablation table's and claim 4's train seeds (cost a seed: docs/default/xeon/ablation_job_times_seed1.md)
-  adaptability_stages: [4, 7, 10]   # maximum heights of Fig. 8 (each costs two baseline trainings on 2 cores)
+  adaptability_stages: [4, 7, 10]   # maximum heights of Fig. 8 (each costs two baseline trainings on 2 cores;
+                                    # stages past a data set's chain are left out: AIRs-Street has 9)
   qualitative: {frames: 1}   # frames per height; heights: lowest, middle, top flight height unless listed
   claims:                 # what results/<ds>/paper/claims.md compares against: the paper's AirSim-Drone numbers
     ground_only_drop: -0.457   # Ground-only, 2 m -> 10 m (Table 3)

@@ -532,12 +532,18 @@ class PaperPlan:
         return {key: float(value) for key, value in (self.options.get("claims") or {}).items()}
 
     def adaptability_stages(self) -> list[int]:
+        """The maximum stages of Fig. 8 (`paper.adaptability_stages`), those past this data set's last stage
+        left out (one config serves AirSim-Drone's 10 stages and AIRs-Street's 9)."""
         n = self.chain().length
         stages = [int(i) for i in self.options.get("adaptability_stages", range(2, n + 1))]
-        bad = [i for i in stages if not 2 <= i <= n]
-        if bad:
-            raise ConfigError(f"paper.adaptability_stages has {bad}: data set {self.spec.name!r} has stages 2..{n}")
-        return stages
+        if any(i < 2 for i in stages):
+            raise ConfigError(f"paper.adaptability_stages has {[i for i in stages if i < 2]}: a maximum stage is "
+                              "at least 2", fix=f"use stages 2..{n} for data set {self.spec.name!r}")
+        kept = [i for i in stages if i <= n]
+        if not kept:
+            raise ConfigError(f"paper.adaptability_stages {stages}: data set {self.spec.name!r} has stages 2..{n}",
+                              fix=f"add stages within 2..{n}")
+        return kept
 
     def adaptability_curves(self) -> list[tuple[str, float, Path]]:
         """(method, maximum height h_i, eval CSV of that method trained up to h_i)."""
@@ -590,12 +596,19 @@ class PaperPlan:
     def qualitative_frames(self) -> int:
         return int((self.options.get("qualitative") or {}).get("frames", 1))
 
+    @property
+    def has_test(self) -> bool:
+        """Whether the data set has a test sequence for Table 5 (AIRs-Street has none)."""
+        return self.spec.test is not None
+
     def outputs(self) -> list[Path]:
         """Every file of the paper target."""
-        names = ["main_table.csv", "main_table.md", "miou_vs_height.png", "generalisation.csv",
-                 "generalisation.md", "adaptability.csv", "adaptability.md", "adaptability.png",
-                 "progression.csv", "progression.md", "progression.png", "ablations.csv", "ablations.md",
-                 "ablations.png", "per_class.csv", "per_class.md", "qualitative.png", "claims.csv", "claims.md"]
+        names = ["main_table.csv", "main_table.md", "miou_vs_height.png", "adaptability.csv", "adaptability.md",
+                 "adaptability.png", "progression.csv", "progression.md", "progression.png", "ablations.csv",
+                 "ablations.md", "ablations.png", "per_class.csv", "per_class.md", "qualitative.png", "claims.csv",
+                 "claims.md"]
+        if self.has_test:
+            names += ["generalisation.csv", "generalisation.md"]
         if self.has_oracle:
             names += ["pseudolabel_quality.csv", "pseudolabel_quality.md"]
         return [self.out / name for name in names]
@@ -603,4 +616,5 @@ class PaperPlan:
     def sections(self) -> list[tuple[str, Path]]:
         """(title, file) of each section of the paper target's index, in order."""
         sections = [*PAPER_SECTIONS, PSEUDOLABEL_QUALITY_SECTION] if self.has_oracle else list(PAPER_SECTIONS)
-        return [(title, self.out / name) for title, name in sections]
+        return [(title, self.out / name) for title, name in sections
+                if self.has_test or name != "generalisation.md"]

@@ -207,6 +207,22 @@ def test_no_oracle_row_without_labels_of_the_flight_heights(tmp_path: Path) -> N
     assert not plan.has_oracle and "Oracle" not in dict(plan.main_runs())
 
 
+def test_a_data_set_without_a_test_sequence_or_with_fewer_stages_gets_the_tables_it_can_have(
+        tmp_path: Path, plan: PaperPlan) -> None:
+    """AIRs-Street: no test sequence, so no Table 5 (in the outputs or the index); the config's maximum stages
+    of Fig. 8 past its chain are left out, and none within it, or one below 2, is a config error."""
+    config = fixture_config(tmp_path, "airs", heights=(1, 2, 3))
+    config["paper"] = {"adaptability_stages": [2, 3, 7, 10]}
+    airs = PaperPlan(dataset_spec(config, "fixture"), Path("results"), config)
+    assert not airs.has_test and airs.adaptability_stages() == [2, 3]
+    assert not any("generalisation" in str(path) for path in airs.outputs() + [f for _, f in airs.sections()])
+    assert plan.has_test and Path("results/fixture/paper/generalisation.md") in [f for _, f in plan.sections()]
+    for stages, message in (([7, 10], "has stages 2..3"), ([1, 3], "at least 2")):
+        config["paper"] = {"adaptability_stages": stages}
+        with pytest.raises(ConfigError, match=message):
+            PaperPlan(dataset_spec(config, "fixture"), Path("results"), config).adaptability_stages()
+
+
 def test_a_seed_chain_trains_its_own_ground_only_model(plan: PaperPlan) -> None:
     seed = plan.chain("seeds/3")
     assert seed.checkpoint(1) == R / "seeds/3/N1.pt" and seed.checkpoint(2) == R / "seeds/3/N2.pt"
