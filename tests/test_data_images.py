@@ -38,13 +38,14 @@ def test_rgb_image_is_resized_bilinearly(tmp_path: Path) -> None:
     assert image_size(path) == (24, 40)
 
 
-def test_opaque_rgba_is_accepted_transparent_is_not(tmp_path: Path) -> None:
+def test_rgba_is_read_as_its_colours_whatever_its_alpha(tmp_path: Path) -> None:
+    """As the public code reads it (AirSim writes some camera frames with alpha 0): the alpha is dropped."""
     rgba = np.concatenate([_rgb(), np.full((24, 40, 1), 255, np.uint8)], axis=2)
     path = write_png(tmp_path / "opaque.png", rgba)
     assert np.array_equal(load_image(path, (24, 40)), rgba[..., :3])
-    rgba[0, 0, 3] = 10
+    rgba[..., 3] = 0
     path = write_png(tmp_path / "transparent.png", rgba)
-    assert "transparent" in _message(load_image, path, (24, 40))
+    assert np.array_equal(load_image(path, (24, 40)), rgba[..., :3])
 
 
 @pytest.mark.parametrize("mode", ["L", "P"])

@@ -46,15 +46,13 @@ def _describe(mode: str) -> str:
 
 
 def _as_rgb(image: Image.Image, path: Path) -> Image.Image:
-    """The image as RGB: RGB as is, RGBA only if fully opaque; anything else raises DataError."""
+    """The image as RGB: RGB as is, RGBA with its alpha dropped (the colours as stored, as the public code's
+    `convert('RGB')` reads them: some AirSim versions write camera frames with alpha 0); anything else raises
+    DataError."""
     if image.mode == "RGB":
         return image
     if image.mode == "RGBA":
-        alpha = np.asarray(image.getchannel("A"))
-        if alpha.min() == 255:
-            return image.convert("RGB")
-        raise DataError("expected an RGB image, got RGBA with transparent pixels", path=path,
-                        fix="save the image as 8-bit RGB without transparency")
+        return image.convert("RGB")
     raise DataError(f"expected an RGB image, got {_describe(image.mode)}", path=path,
                     fix="save the image as 8-bit RGB (is an image listed where a label belongs?)")
 
