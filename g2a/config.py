@@ -55,7 +55,7 @@ def check_config(config: dict[str, Any], source: str | Path = "config") -> None:
     datasets = config.get("datasets", {})
     for name, entry in datasets.items():
         try:
-            dataset_from_config(name, entry)
+            dataset_from_config(name, entry).frame_lists()  # two lists of one store name are refused here
         except ConfigError as error:
             raise ConfigError(error.message, path=source, fix=error.fix) from None
         if "synth" in entry and Path(entry["root"]) != Path("data") / name:  # the synth rule writes data/<name>/
