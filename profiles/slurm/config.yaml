@@ -59,7 +59,9 @@ set-threads:                         # --cpus-per-task of each job (a rule's own
   eval_10: 4
   eval_baseline: 4
 set-resources:
-  # training: one GPU each (plugin: `gpu` -> sbatch --gpus), host memory for the frame stores and loaders
+  # training: one GPU each (plugin: `gpu` -> sbatch --gpus), host memory for the frame stores and loaders.
+  # The rules are per stage (train_<i>, pseudolabel_<i>, eval_<i>): a data set of more than 10 heights needs
+  # train_11: *gpu_job (and so on) added here, else its later stages get default-resources (no GPU).
   train_1: &gpu_job
     gpu: 1
     # gpu_model: a100                # your GPU type, if the cluster has several
@@ -76,7 +78,8 @@ set-resources:
   train_9: *gpu_job
   train_10: *gpu_job
   train_baseline: {<<: *gpu_job, runtime: 240}
-  # pseudo-labelling and evaluation: CPU only (inference over a few hundred frames)
+  # pseudo-labelling and evaluation: CPU only (inference over a few hundred frames: the synthetic default's;
+  # the real AirSim-Drone evaluates about 10,000 frames at 216x384: raise runtime, or give these a GPU too)
   pseudolabel_2: &cpu_job
     mem_mb: 4000
     runtime: 30
