@@ -80,6 +80,7 @@ datasets:
       - [107, 142, 35]
       - [70, 130, 180]
       - [0, 0, 0]
+    claims: {ground_only_drop: -0.392, rai_mean: 0.169, rai_top: 0.322, from_height: 2}   # the paper's (Table 4)
     heights:
       - {height: 1, sequence: uav01}
       - {height: 2, sequence: uav02}
@@ -160,6 +161,7 @@ paper:                    # the paper's tables and figures: snakemake --cores 2 
                                     # stages past a data set's chain are left out: AIRs-Street has 9)
   qualitative: {frames: 1}   # frames per height; heights: lowest, middle, top flight height unless listed
   claims:                 # what results/<ds>/paper/claims.md compares against: the paper's AirSim-Drone numbers
+                          # (a data set's own `claims:` overrides them: datasets.airs has AIRs-Street's)
     ground_only_drop: -0.457   # Ground-only, 2 m -> 10 m (Table 3)
     rai_mean: 0.208       # Ours against Ground-only, mean over heights
     rai_top: 0.477        # Ours against Ground-only at 10 m

@@ -528,8 +528,10 @@ class PaperPlan:
         return (sampling if len(sampling) > 1 else {}), without, against
 
     def claim_numbers(self) -> dict[str, float]:
-        """The paper's numbers that the claims compare against (config paper.claims; g2a.claims defaults)."""
-        return {key: float(value) for key, value in (self.options.get("claims") or {}).items()}
+        """The paper's numbers that the claims compare against: the data set's `claims:` over `paper.claims`
+        (g2a.claims has AirSim-Drone's for what neither sets)."""
+        numbers = {**(self.options.get("claims") or {}), **(self.spec.extra.get("claims") or {})}
+        return {key: float(value) for key, value in numbers.items()}
 
     def adaptability_stages(self) -> list[int]:
         """The maximum stages of Fig. 8 (`paper.adaptability_stages`), those past this data set's last stage

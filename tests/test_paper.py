@@ -11,7 +11,7 @@ import pytest
 from fixtures import fixture_config
 
 from g2a.cli import main
-from g2a.config import dataset_spec
+from g2a.config import dataset_spec, validate
 from g2a.errors import ConfigError, DataError
 from g2a.paper import (
     Runs,
@@ -221,6 +221,14 @@ def test_a_data_set_without_a_test_sequence_or_with_fewer_stages_gets_the_tables
         config["paper"] = {"adaptability_stages": stages}
         with pytest.raises(ConfigError, match=message):
             PaperPlan(dataset_spec(config, "fixture"), Path("results"), config).adaptability_stages()
+
+
+def test_a_data_sets_own_claims_override_the_papers_airsim_numbers(tmp_path: Path) -> None:
+    config = fixture_config(tmp_path, "airs", heights=(1, 2, 3))
+    config["datasets"]["fixture"]["claims"] = {"rai_top": 0.322, "from_height": 2}
+    config["paper"] = {"claims": {"rai_mean": 0.208, "rai_top": 0.477}}
+    plan = PaperPlan(dataset_spec(validate(config), "fixture"), Path("results"), config)
+    assert plan.claim_numbers() == {"rai_mean": 0.208, "rai_top": 0.322, "from_height": 2.0}
 
 
 def test_a_seed_chain_trains_its_own_ground_only_model(plan: PaperPlan) -> None:
