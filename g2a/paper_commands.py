@@ -24,7 +24,8 @@ KIND_OPTIONS = {
     "adaptability": {"curve"} | TABLE_OUTPUTS,
     "progression": {"stage"} | TABLE_OUTPUTS,
     "per-class": {"eval", "shares"} | TABLE_OUTPUTS,
-    "claims": {"run", "ablation", "interval", "without", "against", "parts_from_config", "paper"} | TABLE_OUTPUTS,
+    "claims": {"run", "ablation", "interval", "without", "against", "parts_from_config", "paper", "dataset"}
+    | TABLE_OUTPUTS,
     "qualitative": {"model", "store", "dataset", "frames", "threads", "device", "plot"},
     "index": {"section", "markdown"},
 }
@@ -77,7 +78,9 @@ def register_paper(sub: argparse._SubParsersAction, add_config: AddConfig) -> No
                         "from_height; default: AirSim-Drone's)")
     p.add_argument("--model", action="append", default=[], metavar="NAME=CHECKPOINT", help="qualitative")
     p.add_argument("--store", action="append", default=[], metavar="LABEL=STORE", help="qualitative")
-    p.add_argument("--dataset", help="qualitative: the config data set (its palette)")
+    p.add_argument("--dataset", help="qualitative: the config data set (its palette); claims with "
+                   "--parts-from-config: the data set whose paper numbers are compared against (default: the "
+                   "first of default_datasets, else synth)")
     p.add_argument("--frames", type=int, default=1, help="qualitative: frames per store (default: %(default)s)")
     p.add_argument("--section", action="append", default=[], metavar="TITLE=FILE",
                    help="index: a Markdown table or PNG of the index, in order")
@@ -201,6 +204,9 @@ def _claims(args: argparse.Namespace):
     from g2a.claims import PaperNumbers, claims_table
 
     fields = {f.name for f in dataclasses.fields(PaperNumbers)}
+    if args.dataset and not args.parts_from_config:
+        raise G2AError("claims reads --dataset only with --parts-from-config",
+                       fix="add --parts-from-config, or give the paper's numbers with --paper")
     sampling, without, against, numbers = _config_parts(args) if args.parts_from_config else ({}, {}, {}, {})
     for key, value in _pairs(args.paper, "--paper"):
         if key not in fields:
@@ -231,8 +237,9 @@ def _config_parts(args: argparse.Namespace) -> tuple[dict[int, str], dict[str, s
     from g2a.workflow import PaperPlan
 
     config = load_config(args.config)
-    name = (config.get("default_datasets") or list(config["datasets"]))[0]  # the parts are the same for every one
-    plan = PaperPlan(dataset_spec(config, name), Path("results"), config)
+    datasets = config.get("default_datasets") or (["synth"] if "synth" in config["datasets"] else
+                                                  list(config["datasets"]))
+    plan = PaperPlan(dataset_spec(config, args.dataset or datasets[0]), Path("results"), config)
     given = {run.name for run in _runs(args.ablation)}
     sampling, without, against = plan.claim_ablations()
     sampling = {k: run for k, run in sampling.items() if run in given}

@@ -133,6 +133,9 @@ def test_cli_takes_claim_4s_parts_from_the_config_for_the_ablations_given(tmp_pa
     assert "| 4. MixView helps | 0.500 with, 0.600 without (plain; -16.7%) | yes | no |" in text
     assert "nearest-neighbour" not in text  # its ablation was not given
     assert "| +11.1% | +10.0% | yes |" in text  # the paper's number from paper.claims
+    assert main(["paper", "claims", "--config", str(path), *runs_, "--parts-from-config", "--dataset", "airs",
+                 "--markdown", str(out)]) == 0
+    assert "| +11.1% | +16.9% | no |" in out.read_text()  # AIRs-Street's own (datasets.airs.claims)
     assert main(["paper", "claims", "--config", str(path), *runs_, *ablations, "--markdown", str(out)]) == 0
     assert "4. " not in out.read_text()  # without the flag, no parts: no claim 4
 
