@@ -69,6 +69,9 @@ def test_an_overridden_list_keeps_its_roles_defaults_and_a_clash_names_what_diff
     config["datasets"]["fixture"]["heights"][1]["train"] = {"csv": "uav02.csv", "labelled": False}
     with pytest.raises(ConfigError, match=r"labelled False / True.*own `name:`"):
         dataset_spec(config, "fixture").frame_lists()
+    config["datasets"]["fixture"]["heights"][1]["eval"] = {"csv": "my lists/uav 02.csv"}
+    with pytest.raises(ConfigError, match=r"store name 'uav 02'.*`name:`"):
+        dataset_spec(config, "fixture").frame_lists()
 
 
 def test_base_folder_is_tried_after_the_root(airsim_spec: DatasetSpec, airsim_root: Path) -> None:

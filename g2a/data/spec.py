@@ -6,6 +6,7 @@ overridden per height in the config, so users with their own captures write one 
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -13,6 +14,7 @@ from typing import Any
 from g2a.errors import ConfigError
 
 LAYOUTS = ("airsim", "airs")
+STORE_NAME = r"[A-Za-z0-9_.-]+"  # a frame store's name, as the Snakefile's frame_list wildcard admits
 
 
 @dataclass(frozen=True)
@@ -69,6 +71,12 @@ class DatasetSpec:
         if self.test is not None:
             candidates.append(self.test)
         for fl in candidates:
+            if not re.fullmatch(STORE_NAME, fl.name):
+                raise ConfigError(
+                    f"data set {self.name!r}: the frame list {fl.csv!r} gives the store name {fl.name!r}, which "
+                    "has characters other than letters, digits, _ . and -",
+                    fix="rename the CSV file, or give the list a `name:` of those characters in the config",
+                )
             if fl.name in seen and seen[fl.name] != fl:
                 differ = [f"{k} {getattr(seen[fl.name], k)!r} / {getattr(fl, k)!r}" for k in ("csv", "labelled", "base")
                           if getattr(seen[fl.name], k) != getattr(fl, k)]
