@@ -75,6 +75,14 @@ def check_config(config: dict[str, Any], source: str | Path = "config") -> None:
         check_encoder(encoder, source)
 
 
+def default_datasets(config: dict[str, Any]) -> list[str]:
+    """The data sets `snakemake all` builds: `default_datasets`, else synth if configured, else every one."""
+    if "default_datasets" in config:
+        return list(config["default_datasets"])
+    datasets = config.get("datasets", {})
+    return ["synth"] if "synth" in datasets else list(datasets)
+
+
 def train_sections(config: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
     """(key, mapping) of every train-shaped part of the config: train, stages.<i>, baselines.train, and the
     train overrides of each variant and ablation."""

@@ -80,7 +80,7 @@ def register_paper(sub: argparse._SubParsersAction, add_config: AddConfig) -> No
     p.add_argument("--store", action="append", default=[], metavar="LABEL=STORE", help="qualitative")
     p.add_argument("--dataset", help="qualitative: the config data set (its palette); claims with "
                    "--parts-from-config: the data set whose paper numbers are compared against (default: the "
-                   "first of default_datasets, else synth)")
+                   "first of default_datasets, else synth, else the first data set)")
     p.add_argument("--frames", type=int, default=1, help="qualitative: frames per store (default: %(default)s)")
     p.add_argument("--section", action="append", default=[], metavar="TITLE=FILE",
                    help="index: a Markdown table or PNG of the index, in order")
@@ -233,13 +233,12 @@ def _claims(args: argparse.Namespace):
 def _config_parts(args: argparse.Namespace) -> tuple[dict[int, str], dict[str, str], dict[str, str],
                                                      dict[str, float]]:
     """Claim 4's parts of the --ablation runs and the paper's numbers, from the config (PaperPlan)."""
-    from g2a.config import dataset_spec, load_config
+    from g2a.config import dataset_spec, default_datasets, load_config
     from g2a.workflow import PaperPlan
 
     config = load_config(args.config)
-    datasets = config.get("default_datasets") or (["synth"] if "synth" in config["datasets"] else
-                                                  list(config["datasets"]))
-    plan = PaperPlan(dataset_spec(config, args.dataset or datasets[0]), Path("results"), config)
+    name = args.dataset or (default_datasets(config) or list(config["datasets"]))[0]
+    plan = PaperPlan(dataset_spec(config, name), Path("results"), config)
     given = {run.name for run in _runs(args.ablation)}
     sampling, without, against = plan.claim_ablations()
     sampling = {k: run for k, run in sampling.items() if run in given}

@@ -10,7 +10,7 @@ import pytest
 from fixtures import fixture_config, make_airsim_fixture, write_csv
 
 from g2a.config import dataset_spec
-from g2a.data.layouts import FrameRef, csv_path, read_frame_list
+from g2a.data.layouts import FrameRef, csv_path, listed_csv, read_frame_list
 from g2a.data.spec import DatasetSpec, FrameList
 from g2a.errors import ConfigError, DataError
 
@@ -53,10 +53,18 @@ def test_the_public_codes_airsim_layout_resolves_with_the_default_lists(tmp_path
     assert flight.train == flight.eval and flight.train.base == "uav02"
     assert read_frame_list(spec, flight.eval)[0].label == root / "uav02/semantic/000000.png"
     assert spec.test is not None and csv_path(spec, spec.test) == root / "uav_test2.csv"
+    assert listed_csv(spec, spec.test) == "uav_test2.csv", "what a store records and a message names: the file read"
     assert read_frame_list(spec, spec.test)[0].image == root / "test/images/000000.png"
     config["datasets"]["fixture"]["test"] = {"csv": "test/uav_test2.csv"}  # without the base
     message = _error(dataset_spec(config, "fixture"), dataset_spec(config, "fixture").test)
     assert "images/000000.png" in message and "`base`" in message
+    write_csv(root / "test/uav_test2.csv", [("images/000001.png", "semantic/000001.png")])
+    assert csv_path(spec, spec.test) == root / "test/uav_test2.csv", "where the config puts it comes first"
+    # only the test list is looked for at the root: any other list missing where the config puts it is an error
+    config["datasets"]["fixture"]["heights"][1]["train"] = {"csv": "splits/uav02.csv", "name": "uav02_train"}
+    split = dataset_spec(config, "fixture")
+    assert csv_path(split, split.flight[0].train) == root / "splits/uav02.csv"
+    assert "not found" in _error(split, split.flight[0].train)
 
 
 def test_an_overridden_list_keeps_its_roles_defaults_and_a_clash_names_what_differs(tmp_path: Path) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
@@ -10,6 +11,7 @@ import yaml
 from fixtures import fixture_config
 
 from g2a.config import dataset_spec, load_config, validate
+from g2a.data.spec import STORE_NAME
 from g2a.errors import ConfigError
 
 
@@ -59,3 +61,14 @@ def test_the_readmes_own_data_example_is_a_valid_config() -> None:
     spec = dataset_spec(validate({"results": "results", **yaml.safe_load(block.group(1))}), "mine")
     assert [(fl.name, fl.labelled, fl.base) for fl in spec.frame_lists()] == [
         ("ground_labelled", True, "ground"), ("h05_all", False, ""), ("h05_gt", True, "h05")]
+
+
+def test_names_the_config_admits_are_the_names_the_snakefile_matches() -> None:
+    """One pattern per name, in three places: the Snakefile's wildcards, the schema and spec.STORE_NAME."""
+    repo = Path(__file__).resolve().parents[1]
+    wildcards = dict(re.findall(r'^\s*(dataset|frame_list)="([^"]+)",$', (repo / "Snakefile").read_text(),
+                                flags=re.MULTILINE))
+    schema = json.loads((repo / "g2a/schemas/config.schema.json").read_text())
+    mapping = next(form for form in schema["$defs"]["frame_list"]["oneOf"] if form["type"] == "object")
+    assert wildcards["frame_list"] == STORE_NAME == mapping["properties"]["name"]["pattern"].strip("^$")
+    assert wildcards["dataset"] == schema["properties"]["datasets"]["propertyNames"]["pattern"].strip("^$")

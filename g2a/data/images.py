@@ -1,6 +1,6 @@
 """Decode and validate one image or label file: every defect becomes a DataError naming the file and the fix.
 
-Images must be 8-bit RGB (RGBA with a fully opaque alpha channel is accepted); labels must be single-channel
+Images must be 8-bit RGB (RGBA is read as its colours, the alpha dropped); labels must be single-channel
 maps of class ids ('L', 'P' whose indices are the ids, or 16/32-bit integer maps with values below 256).
 Images are resized bilinearly, labels with nearest neighbour, to the training resolution (H, W).
 """

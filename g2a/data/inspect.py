@@ -16,7 +16,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from g2a.data.images import image_size, load_image, load_label
-from g2a.data.layouts import FrameRef, check_root, read_frame_list
+from g2a.data.layouts import FrameRef, check_root, listed_csv, read_frame_list
 from g2a.data.palette import IGNORE_COLOUR, colorize
 from g2a.data.spec import DatasetSpec, FrameList, HeightSpec
 from g2a.io import atomic_path
@@ -90,7 +90,7 @@ def _share_lists(height: HeightSpec, is_ground: bool) -> list[FrameList]:
 def _list_entry(lists: _Lists, fl: FrameList | None) -> dict[str, Any] | None:
     if fl is None:
         return None
-    return {"list": fl.name, "csv": fl.csv, "frames": len(lists.refs(fl)), "labelled": fl.labelled}
+    return {"list": fl.name, "csv": listed_csv(lists.spec, fl), "frames": len(lists.refs(fl)), "labelled": fl.labelled}
 
 
 # --- report ---------------------------------------------------------------------------------------------

@@ -4,8 +4,8 @@ A list has no header and one row per frame: the image path, then (for a labelled
 A path is looked for under the data set root, then under the list's `base` folder, then beside the list:
 the AirSim-Drone lists `car00.csv`, `uavXX.csv` lie at the root, but the public code reads their rows as
 relative to the sequence folder (`car00/`, `uavXX/`: the layout's default `base`), and its test list's
-rows as relative to `test/`. Absolute paths are used as they are. A list not found where the config puts it
-is looked for at the root by its file name (the public code reads the test list as `uav_test2.csv` there).
+rows as relative to `test/`. Absolute paths are used as they are. The test list, not found where the config
+puts it, is looked for at the root by its file name (the public code reads it as `uav_test2.csv` there).
 """
 
 from __future__ import annotations
@@ -42,9 +42,16 @@ def check_root(spec: DatasetSpec) -> Path:
 
 
 def csv_path(spec: DatasetSpec, fl: FrameList) -> Path:
-    """Where the CSV of a frame list lies: `csv` under the root, else a file of its name at the root itself."""
+    """Where the CSV of a frame list lies: `csv` under the root; for the test list missing there, a file of its
+    name at the root itself (any other list is where the config says, or missing)."""
     listed, at_root = Path(spec.root) / fl.csv, Path(spec.root) / Path(fl.csv).name
-    return at_root if not listed.is_file() and at_root.is_file() else listed
+    return at_root if fl == spec.test and not listed.is_file() and at_root.is_file() else listed
+
+
+def listed_csv(spec: DatasetSpec, fl: FrameList) -> str:
+    """The list's CSV as read (`csv_path`), relative to the data set root where it lies under it."""
+    path = csv_path(spec, fl)
+    return str(path.relative_to(spec.root)) if path.is_relative_to(spec.root) else str(path)
 
 
 def read_frame_list(spec: DatasetSpec, fl: FrameList) -> list[FrameRef]:

@@ -11,7 +11,7 @@ import numpy as np
 from tqdm import tqdm
 
 from g2a.data.images import load_pair
-from g2a.data.layouts import FrameRef, csv_path, read_frame_list
+from g2a.data.layouts import FrameRef, csv_path, listed_csv, read_frame_list
 from g2a.data.spec import DatasetSpec, FrameList
 from g2a.data.store import write_frame_store
 from g2a.errors import DataError
@@ -43,7 +43,7 @@ def prepare_list(spec: DatasetSpec, fl: FrameList, out_path: Path, progress: boo
             "dataset": spec.name,
             "list": fl.name,
             "source_root": str(spec.root),
-            "source_csv": fl.csv,
+            "source_csv": listed_csv(spec, fl),
             "num_classes": spec.num_classes,
             "ignore_index": spec.ignore_index,
             "source_sha256": source.hexdigest(),
@@ -72,7 +72,7 @@ def _samples(
                 pair = load_pair(ref.image, ref.label, spec.resolution, spec.num_classes, spec.ignore_index,
                                  image_data=image_data, label_data=label_data)
             except DataError as error:
-                raise DataError(f"{error.message} (row {ref.row} of {fl.csv})", path=error.path,
+                raise DataError(f"{error.message} (row {ref.row} of {listed_csv(spec, fl)})", path=error.path,
                                 fix=error.fix) from None
             yield pair
             bar.update(1)

@@ -4,7 +4,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from g2a.config import dataset_spec
+from g2a.config import dataset_spec, default_datasets
 from g2a.workflow import (
     MAIN_CHAIN,
     Baselines,
@@ -46,8 +46,7 @@ check_config_before_jobs()
 RESULTS = Path(config.get("results", "results"))
 MAX_STAGES = max(len(d["heights"]) for d in config["datasets"].values())
 # `snakemake` with no target runs the main chain of these data sets (default: synth, else every data set)
-DEFAULT_TARGETS = [(name, len(config["datasets"][name]["heights"])) for name in config.get(
-    "default_datasets", ["synth"] if "synth" in config["datasets"] else list(config["datasets"]))]
+DEFAULT_TARGETS = [(name, len(config["datasets"][name]["heights"])) for name in default_datasets(config)]
 # two training jobs on the same cores slow each other down 5x: train jobs get every core they are given
 THREADS = {"train": 2, "pseudolabel": 2, "eval": 2, "prepare": 1, "synth": 2, **config.get("threads", {})}
 

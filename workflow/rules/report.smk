@@ -10,7 +10,8 @@ rule inspect:
         summary="results/{dataset}/inspect/summary.json",
     params:
         config=CONFIG_FILE,
-        dataset=lambda wc: {key: value for key, value in config["datasets"][wc.dataset].items() if key != "synth"},
+        dataset=lambda wc: {key: value for key, value in config["datasets"][wc.dataset].items()
+                            if key not in ("synth", "claims")},  # what inspect reads
         code=source_hash("prepare"),
     log:
         "results/{dataset}/logs/inspect.log",
