@@ -15,7 +15,7 @@ from g2a.data.store import read_frame_store
 
 @pytest.fixture
 def airsim_config(tmp_path: Path) -> tuple[Path, Path]:
-    root = make_airsim_fixture(tmp_path / "data")
+    root = make_airsim_fixture(tmp_path / "data", public=True)  # as the public code reads AirSim-Drone
     config = fixture_config(root, "airsim", results=tmp_path / "results")
     return write_config(tmp_path / "config.yaml", config), root
 
@@ -59,7 +59,7 @@ def test_prepare_bad_input_is_one_line(airsim_config: tuple[Path, Path], tmp_pat
     argv = ["prepare", "--config", str(config), "--dataset", "fixture", "--out", str(out)]
     err = _one_line_error(argv, capsys)
     assert err.startswith(f"g2a prepare: error: {root / 'uav02.csv'}: row 2: image file "
-                          "'uav02/images/000001.png' not found")
+                          "'images/000001.png' not found")  # as the list has it (relative to uav02/)
     assert sorted(p.name for p in out.iterdir()) == ["car00.h5"]  # earlier lists done, nothing half-written
 
 

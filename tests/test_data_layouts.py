@@ -44,8 +44,7 @@ def test_the_public_codes_airsim_layout_resolves_with_the_default_lists(tmp_path
     """As the public code reads AirSim-Drone: `car00.csv`'s rows relative to car00/ (the layout's default
     base), the test list at the root as uav_test2.csv with rows relative to test/ (config.yaml's base)."""
     root = make_airsim_fixture(tmp_path / "airsim", public=True)
-    config = fixture_config(root, "airsim")
-    config["datasets"]["fixture"]["test"] = {"csv": "test/uav_test2.csv", "base": "test"}
+    config = fixture_config(root, "airsim")  # test: {csv: test/uav_test2.csv, base: test}, as config.yaml
     spec = dataset_spec(config, "fixture")
     ground = read_frame_list(spec, spec.ground.train)
     assert ground[0].listed == "images/000000.png" and ground[0].image == root / "car00/images/000000.png"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import shutil
+from functools import partial
 from pathlib import Path
 
 import h5py
@@ -22,8 +23,8 @@ TRAIN = {"iterations": 3, "batch_labelled": 2, "batch_unlabelled": 2, "checkpoin
 
 
 def _config(tmp_path: Path, layout: str = "airsim") -> Path:
-    make = make_airsim_fixture if layout == "airsim" else make_airs_fixture
-    root = make(tmp_path / layout, heights=(1, 2, 3), frames=4, size=(24, 40))
+    make = partial(make_airsim_fixture, public=True) if layout == "airsim" else make_airs_fixture
+    root = make(tmp_path / layout, heights=(1, 2, 3), frames=4, size=(24, 40))  # AirSim as the public code reads it
     config = fixture_config(root, layout, resolution=(24, 40), results=tmp_path / "results")
     config["train"] = TRAIN
     config["device"] = "cpu"
