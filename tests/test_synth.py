@@ -76,16 +76,16 @@ def test_layout_and_lists(generated: tuple[Path, DatasetSpec, dict]) -> None:
     root, spec, _ = generated
     for h in spec.heights:
         seq = h.sequence
-        rows = (root / f"{seq}.csv").read_text().splitlines()
-        assert rows == [f"{seq}/images/{seq}_{k:05d}.png,{seq}/semantic/{seq}_{k:05d}.png" for k in range(3)]
+        rows = (root / f"{seq}.csv").read_text().splitlines()  # relative to the sequence folder, as the public lists
+        assert rows == [f"images/{seq}_{k:05d}.png,semantic/{seq}_{k:05d}.png" for k in range(3)]
         for row in rows:
             image_path, label_path = row.split(",")
-            image, label = Image.open(root / image_path), Image.open(root / label_path)
+            image, label = Image.open(root / seq / image_path), Image.open(root / seq / label_path)
             assert image.mode == "RGB" and label.mode == "L"
             assert image.size == label.size == (SMALL[1], SMALL[0])
     test_rows = (root / "test" / "uav_test2.csv").read_text().splitlines()
-    assert test_rows == [f"test/images/test_{k:05d}.png,test/semantic/test_{k:05d}.png" for k in range(2)]
-    assert all((root / p).is_file() for row in test_rows for p in row.split(","))
+    assert test_rows == [f"images/test_{k:05d}.png,semantic/test_{k:05d}.png" for k in range(2)]
+    assert all((root / "test" / p).is_file() for row in test_rows for p in row.split(","))
     expected = {f"{h.sequence}.csv" for h in spec.heights} | {h.sequence for h in spec.heights}
     assert {p.name for p in root.iterdir()} == expected | {"test", "synth.json"}
     assert not [p for p in root.parent.iterdir() if p.name.startswith(".")]  # no temporary folder left

@@ -48,10 +48,14 @@ class SequencePlan:
     heights: tuple[float, ...]  # one per frame
 
     def image(self, k: int) -> str:
-        return f"{self.folder}/images/{self.name}_{k:05d}.png"
+        return f"{self.folder}/{self.row(k)[0]}"
 
     def label(self, k: int) -> str:
-        return f"{self.folder}/semantic/{self.name}_{k:05d}.png"
+        return f"{self.folder}/{self.row(k)[1]}"
+
+    def row(self, k: int) -> tuple[str, str]:
+        """Frame k as its lists give it: relative to the sequence folder, as in the public AirSim-Drone lists."""
+        return f"images/{self.name}_{k:05d}.png", f"semantic/{self.name}_{k:05d}.png"
 
 
 @dataclass(frozen=True)
@@ -201,7 +205,7 @@ def _prepare_folders(tmp: Path, plans: list[SequencePlan]) -> None:
 
 def _write_lists(tmp: Path, plans: list[SequencePlan]) -> None:
     for plan in plans:
-        rows = "".join(f"{plan.image(k)},{plan.label(k)}\n" for k in range(len(plan.heights)))
+        rows = "".join(",".join(plan.row(k)) + "\n" for k in range(len(plan.heights)))
         for csv in plan.csvs:
             (tmp / csv).parent.mkdir(parents=True, exist_ok=True)
             (tmp / csv).write_text(rows)
