@@ -91,6 +91,25 @@ def test_layout_and_lists(generated: tuple[Path, DatasetSpec, dict]) -> None:
     assert not [p for p in root.parent.iterdir() if p.name.startswith(".")]  # no temporary folder left
 
 
+@pytest.mark.parametrize("test", [{"csv": "test/uav_test2.csv"}, {"csv": "uav_test2.csv"},
+                                  {"csv": "lists/random.csv", "base": "lists"}], ids=["in-test", "at-root", "base"])
+def test_each_list_is_written_as_the_reader_will_resolve_it(tmp_path: Path, test: dict[str, str]) -> None:
+    """Rows relative to the sequence folder where the reader looks there (the list's base or its own folder),
+    else to the root: a synth data set's own test list, anywhere, is read back (the files stubbed here)."""
+    entry = {**load_config(REPO / "config" / "config.yaml")["datasets"]["synth"], "root": str(tmp_path), "test": test}
+    spec = dataset_from_config("synth", entry)
+    plans = synth_writer.plan_sequences(spec, tiny())
+    for plan in plans:
+        for k in range(len(plan.heights)):
+            for relative in (plan.image(k), plan.label(k)):
+                (tmp_path / relative).parent.mkdir(parents=True, exist_ok=True)
+                (tmp_path / relative).touch()
+    synth_writer._write_lists(tmp_path, plans)
+    assert (tmp_path / "uav02.csv").read_text().startswith("images/uav02_00000.png,semantic/uav02_00000.png\n")
+    refs = read_frame_list(spec, spec.test)
+    assert [ref.image for ref in refs] == [tmp_path / plans[-1].image(k) for k in range(2)]
+
+
 def test_reader_accepts_output(generated: tuple[Path, DatasetSpec, dict]) -> None:
     _, spec, _ = generated
     for fl in spec.frame_lists():

@@ -46,16 +46,22 @@ class SequencePlan:
     csvs: tuple[str, ...]  # root-relative CSV lists that name its frames
     world_id: int
     heights: tuple[float, ...]  # one per frame
+    bases: tuple[str, ...]  # each list's `base` folder, as g2a's reader has it ("" = the root)
 
     def image(self, k: int) -> str:
-        return f"{self.folder}/{self.row(k)[0]}"
+        return self.row(k)[0]
 
     def label(self, k: int) -> str:
-        return f"{self.folder}/{self.row(k)[1]}"
+        return self.row(k)[1]
 
-    def row(self, k: int) -> tuple[str, str]:
-        """Frame k as its lists give it: relative to the sequence folder, as in the public AirSim-Drone lists."""
-        return f"images/{self.name}_{k:05d}.png", f"semantic/{self.name}_{k:05d}.png"
+    def row(self, k: int, csv: str = "", base: str = "") -> tuple[str, str]:
+        """Frame k as the list `csv` of that `base` gives it: relative to the sequence folder where the reader
+        looks there (the list's base, or the list lies in it), as the public AirSim-Drone lists are; else to
+        the root, which the reader tries first."""
+        inner = f"images/{self.name}_{k:05d}.png", f"semantic/{self.name}_{k:05d}.png"
+        if self.folder in (base, str(Path(csv).parent)):
+            return inner
+        return f"{self.folder}/{inner[0]}", f"{self.folder}/{inner[1]}"
 
 
 @dataclass(frozen=True)
@@ -74,16 +80,17 @@ def plan_sequences(spec: DatasetSpec, options: SynthOptions) -> list[SequencePla
     """Every height's sequence (same world, same route) and the test sequence (another world)."""
     plans = []
     for h in spec.heights:
-        csvs = tuple(dict.fromkeys(fl.csv for fl in (h.train, h.eval) if fl is not None))
-        plans.append(SequencePlan(h.sequence, h.sequence, csvs, TRAIN_WORLD,
-                                  (float(h.height),) * options.frames_per_height))
+        lists = list({fl.csv: fl for fl in (h.train, h.eval) if fl is not None}.values())
+        plans.append(SequencePlan(h.sequence, h.sequence, tuple(fl.csv for fl in lists), TRAIN_WORLD,
+                                  (float(h.height),) * options.frames_per_height, tuple(fl.base for fl in lists)))
     if spec.test is not None and options.test_frames > 0:
         csv = Path(spec.test.csv)
         folder = str(csv.parent) if str(csv.parent) != "." else csv.stem
         low, high = test_height_range(spec)
         rng = np.random.default_rng([options.seed, TEST_WORLD, 7])
         heights = tuple(float(v) for v in np.round(rng.uniform(low, high, options.test_frames), 3))
-        plans.append(SequencePlan(Path(folder).name, folder, (spec.test.csv,), TEST_WORLD, heights))
+        plans.append(SequencePlan(Path(folder).name, folder, (spec.test.csv,), TEST_WORLD, heights,
+                                  (spec.test.base,)))
     names = [p.name for p in plans]
     if len(set(names)) != len(names):
         raise ConfigError(f"data set {spec.name!r}: sequence names {names} repeat", fix="name each sequence once")
@@ -205,8 +212,8 @@ def _prepare_folders(tmp: Path, plans: list[SequencePlan]) -> None:
 
 def _write_lists(tmp: Path, plans: list[SequencePlan]) -> None:
     for plan in plans:
-        rows = "".join(",".join(plan.row(k)) + "\n" for k in range(len(plan.heights)))
-        for csv in plan.csvs:
+        for csv, base in zip(plan.csvs, plan.bases, strict=True):
+            rows = "".join(",".join(plan.row(k, csv, base)) + "\n" for k in range(len(plan.heights)))
             (tmp / csv).parent.mkdir(parents=True, exist_ok=True)
             (tmp / csv).write_text(rows)
 
