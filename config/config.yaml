@@ -33,9 +33,9 @@ datasets:
       - {height: 8, sequence: uav08}
       - {height: 9, sequence: uav09}
       - {height: 10, sequence: uav10}
-    # the paper's uav_random: another area, random heights 2-10 m; its rows are relative to test/ (the public code
-    # reads the list as uav_test2.csv at the root: g2a looks there too)
-    test: &airsim_test {csv: test/uav_test2.csv, base: test}
+    # the paper's uav_random: another area, random heights 2-10 m; its rows are relative to test/ (the layout's
+    # default base; the public code reads the list as uav_test2.csv at the root: g2a looks there too)
+    test: &airsim_test {csv: test/uav_test2.csv}
     synth:                # options of `g2a synth` (the generator)
       seed: 0
       frames_per_height: 200

@@ -164,5 +164,5 @@ def fixture_config(root: Path, layout: str, heights: Sequence[float] = (1, 2, 3)
                                                                  strict=True)],
     }
     if with_test if with_test is not None else airsim:
-        entry["test"] = {"csv": AIRSIM_TEST_CSV, "base": "test"}  # as config/config.yaml
+        entry["test"] = {"csv": AIRSIM_TEST_CSV}  # as config/config.yaml (rows relative to test/: the layout's base)
     return validate(copy.deepcopy({"results": str(results), "datasets": {name: entry}}))

@@ -44,7 +44,7 @@ def test_the_public_codes_airsim_layout_resolves_with_the_default_lists(tmp_path
     """As the public code reads AirSim-Drone: `car00.csv`'s rows relative to car00/ (the layout's default
     base), the test list at the root as uav_test2.csv with rows relative to test/ (config.yaml's base)."""
     root = make_airsim_fixture(tmp_path / "airsim", public=True)
-    config = fixture_config(root, "airsim")  # test: {csv: test/uav_test2.csv, base: test}, as config.yaml
+    config = fixture_config(root, "airsim")  # test: {csv: test/uav_test2.csv}, as config.yaml (base test)
     spec = dataset_spec(config, "fixture")
     ground = read_frame_list(spec, spec.ground.train)
     assert ground[0].listed == "images/000000.png" and ground[0].image == root / "car00/images/000000.png"
@@ -54,7 +54,7 @@ def test_the_public_codes_airsim_layout_resolves_with_the_default_lists(tmp_path
     assert spec.test is not None and csv_path(spec, spec.test) == root / "uav_test2.csv"
     assert listed_csv(spec, spec.test) == "uav_test2.csv", "what a store records and a message names: the file read"
     assert read_frame_list(spec, spec.test)[0].image == root / "test/images/000000.png"
-    config["datasets"]["fixture"]["test"] = {"csv": "test/uav_test2.csv"}  # without the base
+    config["datasets"]["fixture"]["test"] = {"csv": "test/uav_test2.csv", "base": ""}  # without the base
     message = _error(dataset_spec(config, "fixture"), dataset_spec(config, "fixture").test)
     assert "images/000000.png" in message and "`base`" in message
     write_csv(root / "test/uav_test2.csv", [("images/000001.png", "semantic/000001.png")])

@@ -110,6 +110,15 @@ def test_each_list_is_written_as_the_reader_will_resolve_it(tmp_path: Path, test
     assert [ref.image for ref in refs] == [tmp_path / plans[-1].image(k) for k in range(2)]
 
 
+def test_a_list_shared_by_lists_of_two_bases_is_written_from_the_root(tmp_path: Path) -> None:
+    entry = dict(load_config(REPO / "config" / "config.yaml")["datasets"]["synth"], root=str(tmp_path))
+    entry["heights"] = [dict(h) for h in entry["heights"]]
+    entry["heights"][1]["train"] = {"csv": "uav02.csv", "base": "", "name": "uav02_train"}
+    plans = synth_writer.plan_sequences(dataset_from_config("synth", entry), tiny())
+    synth_writer._write_lists(tmp_path, plans)
+    assert (tmp_path / "uav02.csv").read_text().startswith("uav02/images/uav02_00000.png,")
+
+
 def test_reader_accepts_output(generated: tuple[Path, DatasetSpec, dict]) -> None:
     _, spec, _ = generated
     for fl in spec.frame_lists():

@@ -168,7 +168,9 @@ def dataset_from_config(name: str, entry: dict[str, Any], base_dir: str | Path =
         raise ConfigError(f"{where}.heights[0] (the ground view) must have a labelled list")
     test = None
     if entry.get("test"):
-        test = _frame_list_from_config(entry["test"], None, labelled=True, where=f"{where}.test")
+        # AirSim-Drone's test list: rows relative to test/, as the public code reads it
+        default = _list("test", labelled=True, base="test") if layout == "airsim" else None
+        test = _frame_list_from_config(entry["test"], default, labelled=True, where=f"{where}.test")
     root = Path(entry["root"])
     if not root.is_absolute():
         root = Path(base_dir) / root

@@ -80,12 +80,17 @@ def plan_sequences(spec: DatasetSpec, options: SynthOptions) -> list[SequencePla
     """Every height's sequence (same world, same route) and the test sequence (another world)."""
     plans = []
     for h in spec.heights:
-        lists = list({fl.csv: fl for fl in (h.train, h.eval) if fl is not None}.values())
-        plans.append(SequencePlan(h.sequence, h.sequence, tuple(fl.csv for fl in lists), TRAIN_WORLD,
-                                  (float(h.height),) * options.frames_per_height, tuple(fl.base for fl in lists)))
+        bases: dict[str, set[str]] = {}
+        for fl in (h.train, h.eval):
+            if fl is not None:
+                bases.setdefault(fl.csv, set()).add(fl.base)
+        # a CSV that two lists of different bases share gets rows from the root, which every reader tries first
+        plans.append(SequencePlan(h.sequence, h.sequence, tuple(bases), TRAIN_WORLD,
+                                  (float(h.height),) * options.frames_per_height,
+                                  tuple(next(iter(b)) if len(b) == 1 else "" for b in bases.values())))
     if spec.test is not None and options.test_frames > 0:
         csv = Path(spec.test.csv)
-        folder = str(csv.parent) if str(csv.parent) != "." else csv.stem
+        folder = spec.test.base or (str(csv.parent) if str(csv.parent) != "." else csv.stem)
         low, high = test_height_range(spec)
         rng = np.random.default_rng([options.seed, TEST_WORLD, 7])
         heights = tuple(float(v) for v in np.round(rng.uniform(low, high, options.test_frames), 3))
