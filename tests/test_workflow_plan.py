@@ -228,12 +228,13 @@ def test_a_prepare_job_reads_its_own_frame_lists_csv(tmp_path: Path) -> None:
 
     from g2a.workflow import frame_list_csvs
 
-    root = make_airsim_fixture(tmp_path / "airsim", heights=(1, 2, 3), frames=2, size=(12, 20))
+    root = make_airsim_fixture(tmp_path / "airsim", heights=(1, 2, 3), frames=2, size=(12, 20), public=True)
     config = fixture_config(root, "airsim", heights=(1, 2, 3))
     spec = dataset_spec(config, "fixture")
     (one,) = frame_list_csvs(spec, "uav02")
     assert one.is_file() and one.name == "uav02.csv"
     assert len(frame_list_csvs(spec)) == len(spec.frame_lists())
+    assert frame_list_csvs(spec, "uav_test2") == [root / "uav_test2.csv"], "the test list where prepare reads it"
     one.unlink()
     assert frame_list_csvs(spec, "uav02") == []
 
