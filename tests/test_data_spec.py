@@ -72,3 +72,13 @@ def test_names_the_config_admits_are_the_names_the_snakefile_matches() -> None:
     mapping = next(form for form in schema["$defs"]["frame_list"]["oneOf"] if form["type"] == "object")
     assert wildcards["frame_list"] == STORE_NAME == mapping["properties"]["name"]["pattern"].strip("^$")
     assert wildcards["dataset"] == schema["properties"]["datasets"]["propertyNames"]["pattern"].strip("^$")
+
+
+def test_a_height_without_evaluation_frames_and_a_data_set_without_a_test_sequence(tmp_path: Path) -> None:
+    """`eval: null` (own captures labelled only on the ground) and `test: null` (an overlay dropping it)."""
+    config = fixture_config(tmp_path, "airsim", heights=(1, 2, 3))
+    config["datasets"]["fixture"]["heights"][2]["eval"] = None
+    config["datasets"]["fixture"]["test"] = None
+    spec = dataset_spec(validate(config), "fixture")
+    assert spec.flight[1].eval is None and spec.flight[0].eval is not None and spec.test is None
+    assert [fl.name for fl in spec.frame_lists()] == ["car00", "uav02", "uav03"]  # uav03 still trains

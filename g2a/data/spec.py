@@ -159,9 +159,9 @@ def dataset_from_config(name: str, entry: dict[str, Any], base_dir: str | Path =
         if "train" in item:
             train = _frame_list_from_config(item["train"], train, labelled=(k == 0),
                                             where=f"{where}.heights[{k}].train")
-        if "eval" in item:
-            evaluation = _frame_list_from_config(item["eval"], evaluation, labelled=True,
-                                                 where=f"{where}.heights[{k}].eval")
+        if "eval" in item:  # null: no labelled evaluation frames at this height
+            evaluation = None if item["eval"] is None else _frame_list_from_config(
+                item["eval"], evaluation, labelled=True, where=f"{where}.heights[{k}].eval")
         heights.append(HeightSpec(float(item["height"]), sequence, train, evaluation))
     _check_heights(heights, where)
     if not heights[0].train.labelled:
