@@ -92,11 +92,10 @@ def job_seconds(tsv: Path) -> float:
     return statistics.fmean(float(row["s"]) for row in rows)
 
 
-def measured_seconds(root: Path, benchmark: Path, curves: Mapping[Path, Path | None]) -> float:
-    """A run job's time: its benchmark's, plus its earlier attempts' from its curve if it was resumed."""
+def earlier_seconds(root: Path, benchmark: Path, curves: Mapping[Path, Path | None]) -> float:
+    """The training time of a resumed job's attempts before the one its benchmark timed, from its curve."""
     curve = curves.get(benchmark)
-    earlier = earlier_attempts_seconds(root / curve) if curve and (root / curve).is_file() else 0.0
-    return job_seconds(root / benchmark) + earlier
+    return earlier_attempts_seconds(root / curve) if curve and (root / curve).is_file() else 0.0
 
 
 def group_of(benchmark: Path) -> tuple[str, str]:
@@ -146,7 +145,7 @@ def measured_medians(root: Path, dataset: str, curves: Mapping[Path, Path | None
     target with its earlier attempts): by job (`job_key`), by file stem and by class."""
     found: tuple[dict[str, list[float]], ...] = (defaultdict(list), defaultdict(list), defaultdict(list))
     for tsv in (root / "results" / dataset / "benchmarks").rglob("*.tsv"):
-        seconds = measured_seconds(root, tsv.relative_to(root), curves)
+        seconds = job_seconds(tsv) + earlier_seconds(root, tsv.relative_to(root), curves)
         for table, key in zip(found, (job_key(tsv), tsv.stem, job_class(tsv.stem)), strict=True):
             table[key].append(seconds)
     by_key, by_stem, by_class = ({k: statistics.median(v) for k, v in table.items()} for table in found)
@@ -173,9 +172,8 @@ def time_table(benchmarks: list[Path], root: Path, estimate: bool = False,
         jobs[run] += 1
         path = root / benchmark
         if path.is_file():
-            measured = measured_seconds(root, benchmark, curves)
-            earlier = measured - job_seconds(path)
-            seconds[run][kind] += measured
+            earlier = earlier_seconds(root, benchmark, curves)
+            seconds[run][kind] += job_seconds(path) + earlier
             resumed, resumed_seconds = resumed + (earlier > 0), resumed_seconds + earlier
             continue
         missing[run] += 1

@@ -64,20 +64,20 @@ def display_command(targets: list[str], snakemake_args: list[str]) -> str:
     return " ".join(["snakemake --profile profiles/default", *targets, *snakemake_args])
 
 
-def wall_table(targets: list[str], snakemake_args: list[str], jobs: int, start: datetime, seconds: float,
-               cpu: str, segments: list[Segment] | None = None) -> list[str]:
-    """Markdown lines: what ran, on what, when, and how long (with `segments`, the last one's end, every
-    segment's CPU and a line on how many there were)."""
-    end = segments[-1].end if segments else datetime.fromtimestamp(start.timestamp() + seconds, tz=UTC)
-    if segments:
-        cpu = " + ".join(dict.fromkeys(s.cpu for s in segments))
+def wall_table(targets: list[str], snakemake_args: list[str], segments: list[Segment]) -> list[str]:
+    """Markdown lines: what ran, on what, when, and how long: the jobs planned at the first segment's start,
+    the first start and last end, every segment's CPU, their seconds summed, and a line on how many there were
+    (a run in one go is one segment)."""
+    first, last = segments[0], segments[-1]
+    cpu = " + ".join(dict.fromkeys(s.cpu for s in segments))
+    seconds = sum(s.seconds for s in segments)
     lines = [
         "| command | jobs | cpu | start (UTC) | end (UTC) | wall min |",
         "|---|---|---|---|---|---|",
-        f"| `{display_command(targets, snakemake_args)}` | {jobs} | {cpu} | {start:%Y-%m-%d %H:%M} "
-        f"| {end:%Y-%m-%d %H:%M} | {seconds / 60:.1f} |",
+        f"| `{display_command(targets, snakemake_args)}` | {first.jobs} | {cpu} | {first.start:%Y-%m-%d %H:%M} "
+        f"| {last.end:%Y-%m-%d %H:%M} | {seconds / 60:.1f} |",
     ]
-    if segments and len(segments) > 1:
+    if len(segments) > 1:
         killed = sum(s.outcome != "done" for s in segments[:-1])
         lines += ["", f"In {len(segments)} segments ({killed} killed or failed and resumed): wall min is their sum, "
                       "the time between them not counted; "
@@ -182,20 +182,21 @@ def main() -> None:
     if jobs == 0 and not resuming:  # a resumed run whose last segment was killed after its last job ends here
         sys.exit(f"nothing to run for {' '.join(args.targets)} in {args.workdir}: its outputs are up to date, so "
                  "there is nothing to time; run it where results/ lacks them (a fresh checkout)")
-    start, began = datetime.now(UTC), time.monotonic()
-    segments = None
+    def run() -> int:
+        return subprocess.run(base, cwd=args.workdir).returncode
+
     if args.segments:
-        code, segments = timed_segment(args.segments, jobs, command, cpu_model(),
-                                       lambda: subprocess.run(base, cwd=args.workdir).returncode)
-        start, seconds, jobs = segments[0].start, sum(s.seconds for s in segments), segments[0].jobs
-    else:
-        code = subprocess.run(base, cwd=args.workdir).returncode
-        seconds = time.monotonic() - began
+        code, segments = timed_segment(args.segments, jobs, command, cpu_model(), run)
+    else:  # one go: a single segment, kept in memory
+        start, began = datetime.now(UTC), time.monotonic()
+        code = run()
+        segments = [Segment(start, time.monotonic() - began, jobs, "done" if code == 0 else "failed", cpu_model(),
+                            command)]
     if code != 0:
-        sys.exit(f"snakemake exited {code} after {(time.monotonic() - began) / 60:.1f} min: not a finished run, "
+        sys.exit(f"snakemake exited {code} after {segments[-1].seconds / 60:.1f} min: not a finished run, "
                  "no table written; rerun this command after fixing the failed job (finished jobs are kept"
                  + (f", and {args.segments} counts this segment)" if args.segments else ")"))
-    lines = wall_table(args.targets, args.snakemake_args, jobs, start, seconds, cpu_model(), segments)
+    lines = wall_table(args.targets, args.snakemake_args, segments)
     print("\n".join(lines))
     if args.markdown:
         args.markdown.parent.mkdir(parents=True, exist_ok=True)

@@ -45,8 +45,9 @@ def test_timed_run_counts_the_jobs_a_dry_run_plans() -> None:
 def test_timed_run_table_holds_the_command_and_its_wall_minutes() -> None:
     timed_run = load("timed_run")
     start = datetime(2026, 12, 17, 6, 0, tzinfo=UTC)
+    one_go = timed_run.Segment(start, 4530.0, 49, "done", "AMD EPYC", "a command")  # a run in one go
     header, _, row = timed_run.wall_table(["results/synth/paper/main_table.csv"],
-                                          ["--configfile", "config/one_seed.yaml"], 49, start, 4530.0, "AMD EPYC")
+                                          ["--configfile", "config/one_seed.yaml"], [one_go])
     assert header.split(" | ")[-1] == "wall min |"
     cells = [c.strip() for c in row.strip("|").split("|")]
     assert cells == ["`snakemake --profile profiles/default results/synth/paper/main_table.csv --configfile "
@@ -83,10 +84,9 @@ def test_timed_run_sums_the_segments_of_a_killed_and_resumed_run(tmp_path: Path)
                                                                                     "done"]
     assert [s.jobs for s in done] == [256, 220, 40, 30] and done[0].end == datetime(2026, 12, 18, 18, 38, 3,
                                                                                     tzinfo=UTC)
-    lines = timed_run.wall_table(["results/synth/paper/index.md"], [], 256, start,
-                                 sum(s.seconds for s in done), "AMD EPYC", done)
+    lines = timed_run.wall_table(["results/synth/paper/index.md"], [], done)
     cells = [c.strip() for c in lines[2].strip("|").split("|")]
-    assert cells[2] == "Intel Xeon + AMD EPYC" and cells[-1] == "150.0"  # 9000 s and three short segments
+    assert cells[1:3] == ["256", "Intel Xeon + AMD EPYC"] and cells[-1] == "150.0"  # jobs at its start; 150 min
     assert lines[-1].startswith("In 4 segments (3 killed or failed and resumed): wall min is their sum")
     with pytest.raises(SystemExit, match="ended with every job done"):
         timed_run.timed_segment(segments, 0, command, "AMD EPYC", lambda: 0)

@@ -6,6 +6,7 @@ overridden per height in the config, so users with their own captures write one 
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -121,15 +122,17 @@ def _default_lists(layout: str, sequence: str, is_ground: bool) -> tuple[FrameLi
     return _list(sequence, labelled=False), _list(f"{sequence}_test_gt", labelled=True)
 
 
-def _frame_list_from_config(entry: Any, default: FrameList | None, labelled: bool, where: str) -> FrameList:
+# what a list the config names takes, for a role the layout has no list of (an eval list of the ground view)
+_LABELLED = FrameList(name="", csv="", labelled=True)
+
+
+def _frame_list_from_config(entry: Any, default: FrameList, where: str) -> FrameList:
     """A list the config names (a CSV path, or a mapping with `csv` and optionally `labelled`, `base`,
-    `name`); what it leaves out is the layout's default list's for that role (else `labelled`, the root)."""
-    labelled = default.labelled if default is not None else labelled
-    base = default.base if default is not None else ""
+    `name`); what it leaves out is `default`'s, the layout's list of that role."""
     if isinstance(entry, str):
-        return _list(entry, labelled, base)
+        return _list(entry, default.labelled, default.base)
     if isinstance(entry, dict) and "csv" in entry:
-        fl = _list(entry["csv"], bool(entry.get("labelled", labelled)), str(entry.get("base", base)))
+        fl = _list(entry["csv"], bool(entry.get("labelled", default.labelled)), str(entry.get("base", default.base)))
         return FrameList(name=entry.get("name", fl.name), csv=fl.csv, labelled=fl.labelled, base=fl.base)
     raise ConfigError(f"{where}: expected a CSV path or a mapping with 'csv'", fix="see config/config.yaml")
 
@@ -157,11 +160,10 @@ def dataset_from_config(name: str, entry: dict[str, Any], base_dir: str | Path =
         sequence = str(item["sequence"])
         train, evaluation = _default_lists(layout, sequence, is_ground=(k == 0))
         if "train" in item:
-            train = _frame_list_from_config(item["train"], train, labelled=(k == 0),
-                                            where=f"{where}.heights[{k}].train")
+            train = _frame_list_from_config(item["train"], train, where=f"{where}.heights[{k}].train")
         if "eval" in item:  # null: no labelled evaluation frames at this height
             evaluation = None if item["eval"] is None else _frame_list_from_config(
-                item["eval"], evaluation, labelled=True, where=f"{where}.heights[{k}].eval")
+                item["eval"], evaluation or _LABELLED, where=f"{where}.heights[{k}].eval")
         heights.append(HeightSpec(float(item["height"]), sequence, train, evaluation))
     _check_heights(heights, where)
     if not heights[0].train.labelled:
@@ -169,8 +171,8 @@ def dataset_from_config(name: str, entry: dict[str, Any], base_dir: str | Path =
     test = None
     if entry.get("test"):
         # AirSim-Drone's test list: rows relative to test/, as the public code reads it
-        default = _list("test", labelled=True, base="test") if layout == "airsim" else None
-        test = _frame_list_from_config(entry["test"], default, labelled=True, where=f"{where}.test")
+        default = dataclasses.replace(_LABELLED, base="test") if layout == "airsim" else _LABELLED
+        test = _frame_list_from_config(entry["test"], default, where=f"{where}.test")
     root = Path(entry["root"])
     if not root.is_absolute():
         root = Path(base_dir) / root

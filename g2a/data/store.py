@@ -7,9 +7,9 @@ written to a temporary file and renamed, so a store under its final name is alwa
 
 from __future__ import annotations
 
-import io
 import contextlib
 import hashlib
+import io
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path

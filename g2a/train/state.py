@@ -7,7 +7,6 @@ each rank restores its own. Weights, optimiser, GradScaler, samplers and curve a
 from __future__ import annotations
 
 import pickle
-import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -79,7 +78,6 @@ def load_state(path: Path, key: str, run: _Run) -> bool:
     run.curve = list(state["curve"])
     run.window = [tuple(losses) for losses in state.get("window", [])]
     run.seconds_before, run.attempt = float(state["seconds"]), int(state["attempt"]) + 1
-    run.attempt_started = time.perf_counter()
     return True
 
 
