@@ -385,6 +385,37 @@ def train_launcher(settings: dict[str, Any]) -> str:
     return f"torchrun --standalone --nproc_per_node={processes} -m g2a.cli"
 
 
+STAGE_RULES = ("pseudolabel", "train", "eval")  # rules made once per stage: <family>_<i>
+
+
+def stage_rule_names(family: str, stages: int) -> list[str]:
+    """The rules of one family for a chain of `stages` heights: train_1 … train_n (pseudo-labelling from 2)."""
+    first = 2 if family == "pseudolabel" else 1
+    return [f"{family}_{i}" for i in range(first, stages + 1)]
+
+
+def expand_stage_patterns(overrides: Mapping[str, Any], stages: int, what: str) -> dict[str, Any]:
+    """Per-rule overrides (a profile's set-threads or set-resources) with each `<family>_*` entry given to
+    every stage's rule of that family that has no entry of its own; other names are kept as they are.
+
+    A profile cannot know how many heights a config has, and its per-rule entries name rules exactly.
+    """
+    expanded = dict(overrides)
+    for key, value in overrides.items():
+        if "*" not in key:
+            continue
+        family = key.removesuffix("_*")
+        if family not in STAGE_RULES:
+            patterns = ", ".join(f"{f}_*" for f in STAGE_RULES)
+            raise ConfigError(
+                f"{what}: {key!r} names no rules: a pattern stands only for every stage's rule of one kind",
+                fix=f"use {patterns}, or name the rule itself (for example train_baseline)",
+            )
+        for rule in stage_rule_names(family, stages):
+            expanded.setdefault(rule, value)
+    return expanded
+
+
 def pseudolabel_args(options: dict[str, Any]) -> str:
     """A chain's `pseudolabel:` options (confidence threshold, labelling views) as `g2a pseudolabel` options.
 

@@ -39,9 +39,11 @@ def planned_resources(out: str) -> dict[str, tuple[int, dict[str, str]]]:
 
 @pytest.mark.slow
 def test_slurm_profile_gives_train_a_gpu_and_pseudolabel_eval_cpus(tmp_path: Path) -> None:
+    """Every stage's rule gets its kind's resources, also past the 10 heights of the shipped configs."""
     config = yaml.safe_load((REPO / "config" / "test.yaml").read_text())
+    config["datasets"]["synth"]["heights"] += [{"height": h, "sequence": f"uav{h:02d}"} for h in range(5, 13)]
     (tmp_path / "test.yaml").write_text(yaml.safe_dump(config))
-    targets = ["results/synth/eval_N4.csv", "results/synth/eval_oracle.csv", "results/synth/eval_pseudo_labeling.csv"]
+    targets = ["results/synth/eval_N12.csv", "results/synth/eval_oracle.csv", "results/synth/eval_pseudo_labeling.csv"]
     # --cores 64: a dry run otherwise assumes 1 core and caps every job's threads at 1
     command = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-n", "--cores", "64",
                "--workflow-profile", "none", "--profile", str(REPO / "profiles" / "slurm"), *targets,
@@ -49,8 +51,9 @@ def test_slurm_profile_gives_train_a_gpu_and_pseudolabel_eval_cpus(tmp_path: Pat
     result = subprocess.run(command, cwd=tmp_path, env=environment(), capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
     jobs = planned_resources(result.stdout)
-    assert {"train_1", "train_4", "train_baseline", "pseudolabel_2", "pseudolabel_by_ground_only", "eval_4",
-            "eval_baseline", "synth"} <= set(jobs), sorted(jobs)
+    stages = {f"{kind}_{i}" for i in range(2, 13) for kind in ("train", "pseudolabel")} | {"train_1", "eval_12"}
+    others = {"train_baseline", "pseudolabel_by_ground_only", "eval_baseline", "synth"}
+    assert stages | others <= set(jobs), sorted(jobs)
     for rule, (threads, resources) in jobs.items():
         assert resources.get("slurm_partition") == "debug", rule
         if rule.startswith("train_"):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -13,6 +14,7 @@ from g2a.workflow import (
     Baselines,
     Chain,
     baseline_settings_dict,
+    expand_stage_patterns,
     freeze_config,
     pseudolabel_args,
     stage_settings_dict,
@@ -192,8 +194,6 @@ def test_each_rule_kind_hashes_the_sources_it_runs(tmp_path: Path, monkeypatch: 
 
 def test_every_rule_that_runs_g2a_has_a_code_param() -> None:
     """A rule without `code=source_hash(...)` would keep its outputs when the code that made them changes."""
-    import re
-
     rules = Path(__file__).resolve().parents[1] / "workflow" / "rules"
     for path in sorted(rules.glob("*.smk")):
         for block in re.split(r"\n\s*rule\b", path.read_text())[1:]:
@@ -256,3 +256,23 @@ def test_a_training_jobs_param_holds_only_what_decides_its_weights() -> None:
         training_params({**mixview, "mixview_teacher": "ema"}, {})
     classmix = {**base, "unlabelled_loss": "classmix"}
     assert training_params({**classmix, "confidence": 0.5}, {}) != training_params(classmix, {})
+
+
+def test_a_stage_pattern_gives_every_stage_rule_its_entry_unless_the_rule_has_its_own() -> None:
+    overrides = {"train_*": {"gpu": 1}, "train_2": {"gpu": 2}, "pseudolabel_*": 4, "train_baseline": 8}
+    expanded = expand_stage_patterns(overrides, 12, "set-resources")
+    assert sorted(rule for rule in expanded if rule.startswith("train_") and rule[6:].isdigit()) == sorted(
+        f"train_{i}" for i in range(1, 13)
+    )
+    assert expanded["train_12"] == {"gpu": 1} and expanded["train_2"] == {"gpu": 2}
+    assert [rule for rule in expanded if rule.startswith("pseudolabel_") and rule[12:].isdigit()] == [
+        f"pseudolabel_{i}" for i in range(2, 13)  # stage 1 has no pseudo-labelling
+    ]
+    assert expanded["train_baseline"] == 8 and "eval_1" not in expanded and "train_13" not in expanded
+    assert overrides == {"train_*": {"gpu": 1}, "train_2": {"gpu": 2}, "pseudolabel_*": 4, "train_baseline": 8}
+
+
+@pytest.mark.parametrize("key", ["train*", "baseline_*", "*"])
+def test_a_pattern_that_names_no_stage_rules_is_refused_with_the_option(key: str) -> None:
+    with pytest.raises(ConfigError, match=re.escape(f"set-threads: '{key}' names no rules") + r".*use .*train_\*"):
+        expand_stage_patterns({key: 8}, 4, "set-threads")

@@ -26,80 +26,28 @@ default-resources:                   # the partition of every job; memory and ru
   mem_mb: 2000
   runtime: 30                        # minutes
 set-threads:                         # --cpus-per-task of each job (a rule's own `threads:` are 1-2)
-  train_1: 8
-  train_2: 8
-  train_3: 8
-  train_4: 8
-  train_5: 8
-  train_6: 8
-  train_7: 8
-  train_8: 8
-  train_9: 8
-  train_10: 8
+  train_*: 8                         # every stage's train_<i> (g2a expands the pattern per config)
   train_baseline: 8
-  pseudolabel_2: 4
-  pseudolabel_3: 4
-  pseudolabel_4: 4
-  pseudolabel_5: 4
-  pseudolabel_6: 4
-  pseudolabel_7: 4
-  pseudolabel_8: 4
-  pseudolabel_9: 4
-  pseudolabel_10: 4
+  pseudolabel_*: 4
   pseudolabel_by_ground_only: 4
-  eval_1: 4
-  eval_2: 4
-  eval_3: 4
-  eval_4: 4
-  eval_5: 4
-  eval_6: 4
-  eval_7: 4
-  eval_8: 4
-  eval_9: 4
-  eval_10: 4
+  eval_*: 4
   eval_baseline: 4
 set-resources:
   # training: one GPU each (plugin: `gpu` -> sbatch --gpus), host memory for the frame stores and loaders.
-  # The rules are per stage (train_<i>, pseudolabel_<i>, eval_<i>): a data set of more than 10 heights needs
-  # train_11: *gpu_job (and so on) added here, else its later stages get default-resources (no GPU).
-  train_1: &gpu_job
+  # The rules are per stage (train_<i>, pseudolabel_<i>, eval_<i>, as many as the config has heights):
+  # train_* stands for every train_<i> (so pseudolabel_*, eval_*); a rule named on its own keeps its entry.
+  train_*: &gpu_job
     gpu: 1
     # gpu_model: a100                # your GPU type, if the cluster has several
     # slurm_partition: gpu           # your GPU partition, if it is not the default one
     mem_mb: 16000
     runtime: 120                     # minutes; N_1 trains longest on the default (2,400 iterations); config/paper.yaml: 75,000 each
-  train_2: *gpu_job
-  train_3: *gpu_job
-  train_4: *gpu_job
-  train_5: *gpu_job
-  train_6: *gpu_job
-  train_7: *gpu_job
-  train_8: *gpu_job
-  train_9: *gpu_job
-  train_10: *gpu_job
   train_baseline: {<<: *gpu_job, runtime: 240}
   # pseudo-labelling and evaluation: CPU only (inference over a few hundred frames: the synthetic default's;
   # the real AirSim-Drone evaluates about 10,000 frames at 216x384: raise runtime, or give these a GPU too)
-  pseudolabel_2: &cpu_job
+  pseudolabel_*: &cpu_job
     mem_mb: 4000
     runtime: 30
-  pseudolabel_3: *cpu_job
-  pseudolabel_4: *cpu_job
-  pseudolabel_5: *cpu_job
-  pseudolabel_6: *cpu_job
-  pseudolabel_7: *cpu_job
-  pseudolabel_8: *cpu_job
-  pseudolabel_9: *cpu_job
-  pseudolabel_10: *cpu_job
   pseudolabel_by_ground_only: *cpu_job
-  eval_1: *cpu_job
-  eval_2: *cpu_job
-  eval_3: *cpu_job
-  eval_4: *cpu_job
-  eval_5: *cpu_job
-  eval_6: *cpu_job
-  eval_7: *cpu_job
-  eval_8: *cpu_job
-  eval_9: *cpu_job
-  eval_10: *cpu_job
+  eval_*: *cpu_job
   eval_baseline: *cpu_job

@@ -385,12 +385,19 @@ import yaml
 
 profile = yaml.safe_load(open(sys.argv[1]))
 cpus, mem = int(sys.argv[3]), int(sys.argv[4])
+
+
+def entry(table, rule):
+    """A rule's profile entry: its own, else its stage pattern's (train_* for train_3), as the workflow reads it."""
+    return table.get(rule, table.get(re.sub(r"_[0-9]+$", "_*", rule)))
+
+
 checked, wrong = set(), []
 for line in open(sys.argv[2]):
     _, _, comment, job_cpus, job_mem = line.split()
     rule = re.match(r"rule_(.+?)(_wildcards_.*)?$", comment).group(1)
-    want_cpus = min(int(profile.get("set-threads", {}).get(rule, 0)), cpus)
-    want_mem = profile.get("set-resources", {}).get(rule, {}).get("mem_mb")
+    want_cpus = min(int(entry(profile.get("set-threads", {}), rule) or 0), cpus)
+    want_mem = (entry(profile.get("set-resources", {}), rule) or {}).get("mem_mb")
     if want_cpus and int(job_cpus) != want_cpus:
         wrong.append(f"{rule}: {job_cpus} CPUs, not {want_cpus}")
     if want_mem and job_mem != f"{min(int(want_mem), mem)}M":

@@ -11,6 +11,7 @@ from g2a.workflow import (
     Chain,
     PaperPlan,
     baseline_settings_dict,
+    expand_stage_patterns,
     frame_list_csvs,
     freeze_config,
     prepare_params,
@@ -47,6 +48,28 @@ RESULTS = Path(config.get("results", "results"))
 MAX_STAGES = max(len(d["heights"]) for d in config["datasets"].values())
 # `snakemake` with no target runs the main chain of these data sets (default: synth, else every data set)
 DEFAULT_TARGETS = [(name, len(config["datasets"][name]["heights"])) for name in default_datasets(config)]
+
+
+def expand_stage_overrides():
+    """A profile's `train_*`, `pseudolabel_*`, `eval_*` entries of set-threads / set-resources, given to every
+    stage's rule (train_1 … train_n for this config's n heights) that the profile does not name itself."""
+    from snakemake.exceptions import WorkflowError
+
+    from g2a.errors import ConfigError
+
+    settings = workflow.resource_settings
+    # Snakemake 9 (pinned) looks a rule's overrides up by its exact name in these parsed forms of the options
+    for attribute, option in (("_parsed_overwrite_threads", "set-threads"), ("_parsed_overwrite_resources", "set-resources")):
+        if not hasattr(settings, attribute):
+            raise WorkflowError(f"this Snakemake has no {attribute}: g2a's {option} patterns need the pinned Snakemake "
+                                "(environment.lock). Fix: `make env`, or name each stage's rule in the profile")
+        try:
+            setattr(settings, attribute, expand_stage_patterns(getattr(settings, attribute), MAX_STAGES, option))
+        except ConfigError as error:
+            raise WorkflowError(str(error)) from None
+
+
+expand_stage_overrides()
 # two training jobs on the same cores slow each other down 5x: train jobs get every core they are given
 THREADS = {"train": 2, "pseudolabel": 2, "eval": 2, "prepare": 1, "synth": 2, **config.get("threads", {})}
 
