@@ -11,8 +11,20 @@ CONFIG ?= config/config.yaml
 
 env: $(STAMP)
 
+# The pinned torch is a CUDA build (what a GPU user gets from PyPI too): with its libraries the environment
+# takes about 6 GB (an install into an empty venv: 6,036 MB more in use at its peak, 5,927 MB after).
+ENV_MB ?= 6100
+
 $(STAMP): environment.lock pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	@ls -d $(VENV)/lib/python*/site-packages/torch >/dev/null 2>&1 || { \
+	  free=$$(df -Pm $(VENV) | awk 'NR == 2 {print $$4}'); \
+	  if [ "$$free" -lt $(ENV_MB) ]; then \
+	    echo "make env: $(VENV) needs about $(ENV_MB) MB free for the pinned torch and its CUDA libraries," \
+	         "and its file system has $$free MB. Fix: free space there, or put the environment elsewhere" \
+	         "with VENV=/path/with/room make ..." >&2; \
+	    exit 1; \
+	  fi; }
 	$(BIN)/python -m pip install -q --disable-pip-version-check -r environment.lock
 	$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $@
