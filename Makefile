@@ -11,28 +11,41 @@ CONFIG ?= config/config.yaml
 
 env: $(STAMP)
 
-# The pinned torch is a CUDA build (what a GPU user gets from PyPI too): with its libraries the environment
-# takes about 6 GB (an install into an empty venv: 6,036 MB more in use at its peak, 5,927 MB after).
-ENV_MB ?= 6100
+# Room the first install needs. The pinned torch is a CUDA build (what a GPU user gets from PyPI too):
+# .venv takes 5,927 MB after an install into an empty venv (6,036 MB more in use at its peak, wheels from
+# local disk); wheels fetched from an index first lie in TMPDIR until the install ends (the lock's wheels:
+# 2,991 MB by `pip download`), and are not kept in pip's cache (--no-cache-dir). DOWNLOAD_MB=0 where pip
+# finds every wheel on local disk.
+ENV_MB      ?= 6100
+DOWNLOAD_MB ?= 3000
 
 $(STAMP): environment.lock pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	@ls -d $(VENV)/lib/python*/site-packages/torch >/dev/null 2>&1 || { \
-	  free=$$(df -Pm $(VENV) | awk 'NR == 2 {print $$4}'); \
-	  if [ "$$free" -lt $(ENV_MB) ]; then \
-	    echo "make env: $(VENV) needs about $(ENV_MB) MB free for the pinned torch and its CUDA libraries," \
-	         "and its file system has $$free MB. Fix: free space there, or put the environment elsewhere" \
-	         "with VENV=/path/with/room make ..." >&2; \
+	  tmp=$${TMPDIR:-/tmp}; \
+	  free=$$(df -Pm $(VENV) | awk 'NR == 2 {print $$4}'); tmp_free=$$(df -Pm "$$tmp" | awk 'NR == 2 {print $$4}'); \
+	  need=$(ENV_MB); tmp_need=$(DOWNLOAD_MB); \
+	  if [ "$$(df -P $(VENV) | awk 'NR == 2 {print $$1}')" = "$$(df -P "$$tmp" | awk 'NR == 2 {print $$1}')" ]; then \
+	    need=$$((need + tmp_need)); tmp_need=0; \
+	  fi; \
+	  if [ -z "$$free" ] || [ -z "$$tmp_free" ]; then \
+	    echo "make env: df could not tell the free space of $(VENV) or $$tmp; installing anyway" >&2; \
+	  elif [ "$$free" -lt "$$need" ] || [ "$$tmp_free" -lt "$$tmp_need" ]; then \
+	    echo "make env: the pinned environment (torch and its CUDA libraries) needs about $(ENV_MB) MB in" \
+	         "$(VENV) and $(DOWNLOAD_MB) MB of downloads in $$tmp ($$need MB where they share a file system);" \
+	         "$(VENV) has $$free MB free, $$tmp $$tmp_free MB. Fix: free space there, or point VENV= and" \
+	         "TMPDIR= at a disk with room (the same VENV= on every make call); DOWNLOAD_MB=0 where pip finds" \
+	         "every wheel on local disk" >&2; \
 	    exit 1; \
 	  fi; }
-	$(BIN)/python -m pip install -q --disable-pip-version-check -r environment.lock
+	$(BIN)/python -m pip install -q --disable-pip-version-check --no-cache-dir -r environment.lock
 	$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $@
 
 # The main job on the embedded default: synthetic street -> frame stores -> the 10-height chain -> report.
 run: env
-	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/snakemake --profile profiles/default --configfile $(CONFIG)
-	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/snakemake --profile profiles/default --configfile $(CONFIG) \
+	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/snakemake --profile profiles/default --configfile $(CONFIG)
+	PATH="$(abspath $(BIN)):$$PATH" $(BIN)/snakemake --profile profiles/default --configfile $(CONFIG) \
 		--report results/synth/report.html
 	@echo "report: results/synth/report.html; plot: results/synth/report/miou_vs_height.png"
 
@@ -49,7 +62,7 @@ lint: env
 # results/synth/ by docs/make_tables.sh) into their include blocks; docs/default_300/ (N_1 at 800 iterations)
 # and docs/default_150/ are earlier defaults', kept.
 readme: env
-	PATH="$(CURDIR)/$(BIN):$$PATH" bash docs/make_tables.sh
+	PATH="$(abspath $(BIN)):$$PATH" bash docs/make_tables.sh
 	$(BIN)/g2a readme README.md
 	$(BIN)/g2a readme docs/measurements.md
 	$(BIN)/g2a readme docs/runs.md

@@ -37,20 +37,25 @@ def planned_resources(out: str) -> dict[str, tuple[int, dict[str, str]]]:
     return jobs
 
 
-@pytest.mark.slow
-def test_slurm_profile_gives_train_a_gpu_and_pseudolabel_eval_cpus(tmp_path: Path) -> None:
-    """Every stage's rule gets its kind's resources, also past the 10 heights of the shipped configs."""
+def dry_run_jobs(tmp_path: Path, profile: Path) -> dict[str, tuple[int, dict[str, str]]]:
+    """Each planned rule's threads and resources under `profile`, for config/test.yaml with 12 heights."""
     config = yaml.safe_load((REPO / "config" / "test.yaml").read_text())
     config["datasets"]["synth"]["heights"] += [{"height": h, "sequence": f"uav{h:02d}"} for h in range(5, 13)]
     (tmp_path / "test.yaml").write_text(yaml.safe_dump(config))
     targets = ["results/synth/eval_N12.csv", "results/synth/eval_oracle.csv", "results/synth/eval_pseudo_labeling.csv"]
     # --cores 64: a dry run otherwise assumes 1 core and caps every job's threads at 1
     command = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-n", "--cores", "64",
-               "--workflow-profile", "none", "--profile", str(REPO / "profiles" / "slurm"), *targets,
+               "--workflow-profile", "none", "--profile", str(profile), *targets,
                "--configfile", str(tmp_path / "test.yaml")]
     result = subprocess.run(command, cwd=tmp_path, env=environment(), capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-    jobs = planned_resources(result.stdout)
+    return planned_resources(result.stdout)
+
+
+@pytest.mark.slow
+def test_slurm_profile_gives_train_a_gpu_and_pseudolabel_eval_cpus(tmp_path: Path) -> None:
+    """Every stage's rule gets its kind's resources, also past the 10 heights of the shipped configs."""
+    jobs = dry_run_jobs(tmp_path, REPO / "profiles" / "slurm")
     stages = {f"{kind}_{i}" for i in range(2, 13) for kind in ("train", "pseudolabel")} | {"train_1", "eval_12"}
     others = {"train_baseline", "pseudolabel_by_ground_only", "eval_baseline", "synth"}
     assert stages | others <= set(jobs), sorted(jobs)
@@ -63,6 +68,20 @@ def test_slurm_profile_gives_train_a_gpu_and_pseudolabel_eval_cpus(tmp_path: Pat
             assert threads == 4 and "gpu" not in resources and int(resources["mem_mb"]) == 4000, rule
         else:
             assert "gpu" not in resources, rule
+
+
+@pytest.mark.slow
+def test_a_stage_rule_named_in_the_profile_keeps_its_patterns_other_resources(tmp_path: Path) -> None:
+    profile = yaml.safe_load((REPO / "profiles" / "slurm" / "config.yaml").read_text())
+    profile["set-resources"]["train_2"] = {"runtime": 300}
+    profile["set-threads"]["train_3"] = 6
+    (tmp_path / "profile").mkdir()
+    (tmp_path / "profile" / "config.yaml").write_text(yaml.safe_dump(profile))
+    jobs = dry_run_jobs(tmp_path, tmp_path / "profile")
+    threads, resources = jobs["train_2"]
+    assert (threads, resources["gpu"], int(resources["mem_mb"]), int(resources["runtime"])) == (8, "1", 16000, 300)
+    threads, resources = jobs["train_3"]
+    assert (threads, resources["gpu"], int(resources["runtime"])) == (6, "1", 120)
 
 
 @pytest.mark.slurm

@@ -272,6 +272,15 @@ def test_a_stage_pattern_gives_every_stage_rule_its_entry_unless_the_rule_has_it
     assert overrides == {"train_*": {"gpu": 1}, "train_2": {"gpu": 2}, "pseudolabel_*": 4, "train_baseline": 8}
 
 
+def test_a_rules_own_resources_go_over_its_patterns_key_by_key() -> None:
+    overrides = {"train_*": {"gpu": 1, "mem_mb": 16000, "runtime": 120}, "train_1": {"runtime": 300}}
+    expanded = expand_stage_patterns(overrides, 3, "set-resources", merge=lambda pattern, own: {**pattern, **own})
+    assert expanded["train_1"] == {"gpu": 1, "mem_mb": 16000, "runtime": 300}
+    assert expanded["train_3"] == {"gpu": 1, "mem_mb": 16000, "runtime": 120}
+    assert expand_stage_patterns(expanded, 3, "set-resources", merge=lambda p, o: {**p, **o}) == expanded  # again
+    assert expand_stage_patterns({"train_*": 8, "train_1": 2}, 3, "set-threads")["train_1"] == 2
+
+
 @pytest.mark.parametrize("key", ["train*", "baseline_*", "*"])
 def test_a_pattern_that_names_no_stage_rules_is_refused_with_the_option(key: str) -> None:
     with pytest.raises(ConfigError, match=re.escape(f"set-threads: '{key}' names no rules") + r".*use .*train_\*"):

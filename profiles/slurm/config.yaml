@@ -35,7 +35,8 @@ set-threads:                         # --cpus-per-task of each job (a rule's own
 set-resources:
   # training: one GPU each (plugin: `gpu` -> sbatch --gpus), host memory for the frame stores and loaders.
   # The rules are per stage (train_<i>, pseudolabel_<i>, eval_<i>, as many as the config has heights):
-  # train_* stands for every train_<i> (so pseudolabel_*, eval_*); a rule named on its own keeps its entry.
+  # train_* stands for every train_<i> (so pseudolabel_*, eval_*); a rule named on its own, e.g.
+  # train_1: {runtime: 300}, keeps the pattern's other resources (set-threads: its own threads).
   train_*: &gpu_job
     gpu: 1
     # gpu_model: a100                # your GPU type, if the cluster has several
