@@ -182,8 +182,9 @@ def test_workers_give_the_same_bytes(tmp_path: Path) -> None:
 
 def test_existing_root_needs_force(tmp_path: Path) -> None:
     root = tmp_path / "data"
-    (root / "old").mkdir(parents=True)
     spec = synth_spec(root)
+    generate(root, spec, tiny(frames=1, test_frames=0), progress=False)
+    (root / "old").mkdir()
     with pytest.raises(DataError, match="--force") as caught:
         generate(root, spec, tiny(frames=1, test_frames=0), progress=False)
     assert str(root) in str(caught.value)
@@ -191,6 +192,22 @@ def test_existing_root_needs_force(tmp_path: Path) -> None:
     generate(root, spec, tiny(frames=1, test_frames=0), force=True, progress=False)
     assert not (root / "old").exists() and (root / "car00.csv").is_file()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["data"]
+
+
+def test_force_never_replaces_a_folder_that_synth_did_not_make(tmp_path: Path) -> None:
+    root = tmp_path / "data"
+    (root / "car00" / "images").mkdir(parents=True)
+    (root / "car00" / "images" / "0001.png").write_bytes(b"a user's own frame")
+    with pytest.raises(DataError, match="g2a synth did not make") as caught:
+        generate(root, synth_spec(root), tiny(frames=1, test_frames=0), force=True, progress=False)
+    assert str(root) in str(caught.value) and "synth: block" in str(caught.value)
+    assert (root / "car00" / "images" / "0001.png").read_bytes() == b"a user's own frame"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["data"]  # no temporary tree left beside it
+    root.joinpath("car00", "images", "0001.png").unlink()
+    for folder in (root / "car00" / "images", root / "car00"):
+        folder.rmdir()
+    generate(root, synth_spec(root), tiny(frames=1, test_frames=0), force=True, progress=False)  # empty: fine
+    assert (root / "synth.json").is_file()
 
 
 def test_failure_leaves_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -34,6 +34,7 @@ from g2a.synth.world import World
 TRAIN_WORLD, TEST_WORLD = 0, 1
 CHUNK = 25  # frames per work item
 PNG_LEVEL = 1  # zlib level: fast; files are small at these resolutions
+SUMMARY = "synth.json"  # written last: its presence marks a root that g2a synth made
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS")
 
 
@@ -262,13 +263,29 @@ def _summary(spec: DatasetSpec, options: SynthOptions, plans: list[SequencePlan]
     }
 
 
-def _install(tmp: Path, root: Path, force: bool) -> None:
-    """Move the finished tree to `root` (replacing an old one only with force)."""
+def _check_replaceable(root: Path, force: bool) -> None:
+    """Refuse to replace `root` without force, or, with it, a root that is not an earlier `g2a synth` output
+    (its synth.json) nor empty: a data set of the user's own may live there."""
     if not root.exists():
-        os.replace(tmp, root)
         return
     if not force:
         raise _exists(root)
+    if root.is_dir() and ((root / SUMMARY).is_file() or not any(root.iterdir())):
+        return
+    raise DataError(
+        f"this holds files that g2a synth did not make (no {SUMMARY}), so no synthetic data set replaces it",
+        path=root,
+        fix="for data of your own, drop the data set's synth: block from the config; to generate the "
+            "synthetic data set here, move or delete what is there first",
+    )
+
+
+def _install(tmp: Path, root: Path, force: bool) -> None:
+    """Move the finished tree to `root` (replacing an old one only with force, and only an earlier synth's)."""
+    _check_replaceable(root, force)
+    if not root.exists():
+        os.replace(tmp, root)
+        return
     old = root.with_name(f".{root.name}.old-{os.getpid()}")
     os.replace(root, old)
     try:
@@ -288,8 +305,7 @@ def generate(root: Path, spec: DatasetSpec, options: SynthOptions, *, force: boo
     """Render the data set described by `spec` into `root`; return the summary written to synth.json."""
     root = Path(root)
     _check_spec(spec)
-    if root.exists() and not force:
-        raise _exists(root)
+    _check_replaceable(root, force)
     plans = plan_sequences(spec, options)
     root.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{root.name}.", suffix=".tmp", dir=root.parent))
@@ -304,7 +320,7 @@ def generate(root: Path, spec: DatasetSpec, options: SynthOptions, *, force: boo
             frames[name] += n
         _write_lists(tmp, plans)
         summary = _summary(spec, options, plans, counts, frames, time.perf_counter() - started)
-        (tmp / "synth.json").write_text(json.dumps(summary, indent=2) + "\n")
+        (tmp / SUMMARY).write_text(json.dumps(summary, indent=2) + "\n")
         _install(tmp, root, force)
     except BaseException as error:
         shutil.rmtree(tmp, ignore_errors=True)
