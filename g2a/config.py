@@ -30,8 +30,28 @@ def schema() -> dict[str, Any]:
     return json.loads(SCHEMA_PATH.read_text())
 
 
+def normalize_stage_keys(config: dict[str, Any], source: str | Path = "config") -> None:
+    """Key `stages:` by the stage number as text, as every reader looks it up (YAML reads an unquoted `1:` as
+    a number); a stage given both ways with different settings is refused, since which one was meant to win
+    is not known (Snakemake merges config files key by key, and `1` and `"1"` are two keys to it)."""
+    stages = config.get("stages")
+    if not isinstance(stages, dict):
+        return
+    keyed: dict[Any, Any] = {}
+    for key, entry in stages.items():
+        name = str(key) if isinstance(key, int) and not isinstance(key, bool) else key
+        if name in keyed and keyed[name] != entry:
+            raise ConfigError(
+                f"invalid config key stages.{name}: stage {name} is given twice, as the text \"{name}\" and as the "
+                f"number {name} (written unquoted), with different settings ({keyed[name]} / {entry})",
+                path=source, fix=f'write the key as "{name}": (quoted, as config/config.yaml does) in every file')
+        keyed[name] = entry
+    config["stages"] = keyed
+
+
 def validate(config: dict[str, Any], source: str | Path = "config") -> dict[str, Any]:
     """Raise ConfigError naming the first offending key, else return the config with defaults filled."""
+    normalize_stage_keys(config, source)
     validator = jsonschema.Draft202012Validator(schema())
     errors = sorted(validator.iter_errors(config), key=lambda e: list(e.absolute_path))
     if errors:
@@ -55,9 +75,14 @@ def check_config(config: dict[str, Any], source: str | Path = "config") -> None:
     datasets = config.get("datasets", {})
     for name, entry in datasets.items():
         try:
-            dataset_from_config(name, entry).frame_lists()  # two lists of one store name are refused here
+            spec = dataset_from_config(name, entry)
+            spec.frame_lists()  # two lists of one store name are refused here
         except ConfigError as error:
             raise ConfigError(error.message, path=source, fix=error.fix) from None
+        if spec.test is None and all(h.eval is None for h in spec.heights):
+            raise ConfigError(f"invalid config key datasets.{name}: no labelled frames to evaluate on (every height "
+                              "has eval: null and there is no test list), so no model of it can be scored",
+                              path=source, fix="give at least one flight height a labelled eval list, or a test list")
         if "synth" in entry and Path(entry["root"]) != Path("data") / name:  # the synth rule writes data/<name>/
             raise ConfigError(f"invalid config key datasets.{name}.root: a synthetic data set is generated into "
                               f"data/{name}, not {entry['root']}", path=source,
@@ -69,10 +94,25 @@ def check_config(config: dict[str, Any], source: str | Path = "config") -> None:
                 f"(known: {', '.join(sorted(datasets))})", path=source,
                 fix="add the data set under `datasets:` or remove it from default_datasets",
             )
+    check_stage_keys(config, source)
     check_train_sections(config, source)
     encoder = (config.get("model") or {}).get("encoder")
     if encoder is not None:
         check_encoder(encoder, source)
+
+
+def check_stage_keys(config: dict[str, Any], source: str | Path = "config") -> None:
+    """Every `stages.<i>` names a stage some data set has (1 = N_1, the ground stage), written as the rules
+    look it up (no leading zero), so that no override is silently never applied."""
+    most = max((len(entry.get("heights") or []) for entry in (config.get("datasets") or {}).values()), default=0)
+    for key in config.get("stages") or {}:
+        text = str(key)
+        if not text.isdigit() or text != str(int(text)) or not 1 <= int(text) <= most:
+            raise ConfigError(
+                f"invalid config key stages.{text}: stages are numbered 1 (N_1, trained on the ground labels) to "
+                f"{most} (the most heights of a data set here), so this override would apply to no stage",
+                path=source, fix=f"key it by a stage number from 1 to {most}, with no leading zero",
+            )
 
 
 def default_datasets(config: dict[str, Any]) -> list[str]:

@@ -86,6 +86,44 @@ def test_label_modes(tmp_path: Path) -> None:
     assert decoded.dtype == np.uint8 and np.array_equal(decoded, label)
 
 
+CLASS_COLOURS = [(0, 255, 0), (128, 128, 128), (255, 228, 196), (0, 0, 255), (255, 255, 0)]
+
+
+def _palette_png(path: Path, ids: np.ndarray, colours: list[tuple[int, int, int]]) -> Path:
+    image = Image.new("P", (ids.shape[1], ids.shape[0]))
+    image.putpalette([v for rgb in colours for v in rgb])
+    image.putdata(ids.ravel().tolist())
+    image.save(path)
+    return path
+
+
+def test_a_palette_label_in_class_order_or_with_colours_of_its_own_is_read_by_index(tmp_path: Path) -> None:
+    label = RNG.integers(0, 5, size=(8, 12), dtype=np.uint8)
+    in_order = _palette_png(tmp_path / "ordered.png", label, CLASS_COLOURS)
+    assert np.array_equal(load_label(in_order, (8, 12), 5, 255, palette=CLASS_COLOURS), label)
+    own = _palette_png(tmp_path / "own.png", label, [(k, k, k) for k in range(5)])  # 0 is black, no class's
+    assert np.array_equal(load_label(own, (8, 12), 5, 255, palette=[*CLASS_COLOURS[:4], (0, 0, 0)]), label)
+
+
+def test_a_palette_label_with_the_class_colours_reordered_is_refused(tmp_path: Path) -> None:
+    """pngquant and friends store a colour-coded label as a palette PNG in an order of their own."""
+    label = RNG.integers(0, 5, size=(8, 12), dtype=np.uint8)
+    order = [3, 0, 4, 1, 2]  # index k holds class order[k]'s colour
+    swapped = _palette_png(tmp_path / "optimised.png", np.array(order, np.uint8)[label],
+                           [CLASS_COLOURS[order.index(k)] for k in range(5)])
+    text = _message(load_label, swapped, (8, 12), 5, 255, palette=CLASS_COLOURS)
+    assert "class colours under other indices" in text and "index 0 has class 1's colour" in text
+    assert str(swapped) in text and "palette in class order" in text
+    assert load_label(swapped, (8, 12), 5, 255).shape == (8, 12)  # without the classes' colours: by index
+
+
+def test_a_jpeg_label_is_refused(tmp_path: Path) -> None:
+    path = tmp_path / "label.jpg"
+    Image.fromarray(RNG.integers(0, 5, size=(8, 12), dtype=np.uint8)).save(path, quality=95)
+    text = _message(load_label, path, (8, 12), 5, 255)
+    assert "JPEG" in text and "PNG" in text
+
+
 def test_label_resize_is_nearest(tmp_path: Path) -> None:
     label = np.kron(RNG.integers(0, 9, size=(6, 10), dtype=np.uint8), np.ones((4, 4), np.uint8))
     path = write_png(tmp_path / "l.png", label)

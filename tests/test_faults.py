@@ -34,13 +34,14 @@ import h5py
 import numpy as np
 import pytest
 import torch
+import yaml
 from fixtures import fixture_config, make_airsim_fixture, write_config
 from PIL import Image
 from workflow_helpers import base_config, snakemake, snakemake_command, snakemake_env
 from workflow_helpers import write_config as write_workflow_config
 
 from g2a.cli import main
-from g2a.config import COMMON_ENCODERS, check_config, check_encoder, load_config
+from g2a.config import COMMON_ENCODERS, check_config, check_encoder, load_config, validate
 from g2a.data.shard import read_label_shard
 from g2a.errors import ConfigError, G2AError
 from g2a.models import build_model, checkpoint_provenance, load_checkpoint, save_checkpoint
@@ -135,6 +136,16 @@ def test_shard_made_by_another_checkpoint_is_refused(tiny: Tiny, tmp_path: Path,
     # the same shard with the checkpoint that made it trains (the check is not refusing everything)
     assert main(["train", *args, "--producer", f"{tiny.shard}={tiny.n1}", "--out", str(out)]) == 0
     assert load_checkpoint(out)[1]["stage"] == "N2"
+
+
+def test_a_missing_shard_is_reported_as_not_found_with_the_job_that_makes_it(tiny: Tiny, tmp_path: Path,
+                                                                            capsys) -> None:
+    missing = tmp_path / "X2_by_N1.h5"
+    status, err = run_cli(capsys, "train", *tiny.common(), "--stage", "N2", "--labelled",
+                          str(tiny.frames / "car00.h5"), "--labelled", f"{tiny.frames / 'uav02.h5'}={missing}",
+                          "--settings", TRAIN_ONE, "--out", str(tmp_path / "N2.pt"))
+    refused(status, err, str(missing), "label shard not found", "g2a pseudolabel")
+    assert "unreadable" not in err and not (tmp_path / "N2.pt").exists()
 
 
 def test_frame_store_rebuilt_from_other_images_is_refused(tiny: Tiny, tmp_path: Path, capsys) -> None:
@@ -326,6 +337,17 @@ BAD_CONFIGS = {  # name: (top-level changes, key the error must name, target)
     "synthetic data outside data/<name>": ({"datasets": _datasets_with(root="data/elsewhere")},
                                           "datasets.synth.root", None),
     "unknown default data set": ({"default_datasets": ["nosuch"]}, "default_datasets", None),
+    "a stage numbered 0": ({"stages": {"0": {"iterations": 4}}}, "stages.0", None),
+    "a stage past every data set's heights": ({"stages": {"99": {"lr": 0.01}}}, "stages.99", None),
+    "one sequence at two heights": ({"datasets": _datasets_with(heights=[
+        {"height": 1, "sequence": "car00"}, {"height": 2, "sequence": "uav02"},
+        {"height": 3, "sequence": "uav02"}])}, "datasets.synth.heights", None),
+    "a class named twice": ({"datasets": _datasets_with(classes=["Plant", "Building", "Road", "Sky", "Car", "Ground",
+                                                                 "Fence", "Pole", "Car"])}, "datasets.synth.classes",
+                            None),
+    "nothing labelled to evaluate": ({"datasets": _datasets_with(test=None, heights=[
+        {"height": 1, "sequence": "car00", "eval": None}, {"height": 2, "sequence": "uav02", "eval": None}])},
+        "datasets.synth", None),
     "data set folder missing": ({"default_datasets": ["airsim"]}, "data/airsim not found", None),
 }
 
@@ -337,6 +359,39 @@ def test_bad_config_is_rejected_by_load_config(tmp_path: Path, case: str, capsys
     status, err = run_cli(capsys, "train", "--config", str(path), "--stage", "N1", "--labelled", "x.h5",
                           "--out", str(tmp_path / "N1.pt"))
     refused(status, err, str(path), key)
+
+
+def test_a_stage_keyed_by_a_bare_number_is_the_stage_of_that_number(tmp_path: Path) -> None:
+    """YAML reads `stages: {3: ...}` with a number for a key; it overrides stage 3 as "3" does and is checked
+    as "3" is; given both ways with different settings (two files), it is refused."""
+    from g2a.workflow import stage_settings_dict
+
+    path = tmp_path / "numbered.yaml"
+    path.write_text(yaml.safe_dump(base_config(stages={"1": {"iterations": 4}, 3: {"lr": 0.01}})))
+    config = load_config(path)
+    assert stage_settings_dict(config, 3)["lr"] == 0.01 and stage_settings_dict(config, 1)["iterations"] == 4
+    assert validate({**base_config(), "stages": {"3": {"lr": 0.01}, 3: {"lr": 0.01}}})["stages"] == {"3": {"lr": 0.01}}
+    with pytest.raises(ConfigError, match=r"stages\.3: stage 3 is given twice.*Fix: write the key as \"3\""):
+        validate({**base_config(), "stages": {"3": {"lr": 0.02}, 3: {"lr": 0.01}}})
+    with pytest.raises(ConfigError, match=r"stages\.3\.batch_unlabelled must be at least 1"):
+        validate({**base_config(), "stages": {3: {"batch_unlabelled": 0}}})
+    with pytest.raises(ConfigError, match=r"stages\.1\.init"):
+        validate({**base_config(), "stages": {1: {"init": "warm"}}})
+    with pytest.raises(ConfigError, match=r"stages\.03: .*no leading zero"):
+        validate({**base_config(), "stages": {"03": {"lr": 0.01}}})
+
+
+@pytest.mark.slow
+def test_the_workflow_trains_a_stage_keyed_by_a_bare_number_with_its_override(tmp_path: Path) -> None:
+    """An overlay's bare `3:` trains stage 3 with its settings; a bare `1:` beside config.yaml's "1" (which
+    Snakemake keeps as a second key) is refused before any job, naming the fix."""
+    (tmp_path / "test.yaml").write_text(yaml.safe_dump(base_config(stages={"1": {"iterations": 4}, 3: {"lr": 0.01}})))
+    result = snakemake(tmp_path, "results/synth/ours/N3.pt", "-n", "-p")
+    settings = re.search(r"--stage N3 .*--settings '(\{.*?\})'", result.stdout)
+    assert settings and json.loads(settings.group(1))["lr"] == 0.01, result.stdout[-3000:]
+    (tmp_path / "test.yaml").write_text(yaml.safe_dump(base_config(stages={1: {"iterations": 6}})))
+    result = snakemake(tmp_path, "results/synth/ours/N1.pt", "-n", check=False)
+    assert result.returncode != 0 and 'write the key as "1"' in result.stdout + result.stderr
 
 
 def test_each_train_section_is_checked_as_the_jobs_it_configures_would_build_it() -> None:

@@ -1,13 +1,15 @@
 """Decode and validate one image or label file: every defect becomes a DataError naming the file and the fix.
 
-Images must be 8-bit RGB (RGBA is read as its colours, the alpha dropped); labels must be single-channel
-maps of class ids ('L', 'P' whose indices are the ids, or 16/32-bit integer maps with values below 256).
+Images must be 8-bit RGB (RGBA is read as its colours, the alpha dropped); labels must be lossless (not JPEG)
+single-channel maps of class ids ('L', 'P' whose indices are the ids, or 16/32-bit integer maps with values
+below 256).
 Images are resized bilinearly, labels with nearest neighbour, to the training resolution (H, W).
 """
 
 from __future__ import annotations
 
 import io
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -76,11 +78,18 @@ def decode_image(path: str | Path, data: bytes | None = None) -> np.ndarray:
 
 
 def decode_label(
-    path: str | Path, num_classes: int, ignore_index: int, data: bytes | None = None
+    path: str | Path, num_classes: int, ignore_index: int, data: bytes | None = None,
+    palette: Sequence[Sequence[int]] | None = None,
 ) -> np.ndarray:
-    """The label map at its stored size as an (H, W) uint8 array of class ids or the ignore index."""
+    """The label map at its stored size as an (H, W) uint8 array of class ids or the ignore index.
+
+    `palette` (the data set's class colours) lets a palette PNG be checked: its indices are read as the ids.
+    """
     path = Path(path)
     image = _open(path, data, "label")
+    if image.format == "JPEG":
+        raise DataError("the label map is a JPEG: its lossy compression changes class ids near every edge",
+                        path=path, fix="save label maps as PNG (lossless), from the original labels")
     if image.mode not in LABEL_MODES:
         hint = " (a colour-coded label?)" if image.mode in ("RGB", "RGBA") else ""
         raise DataError(
@@ -90,7 +99,30 @@ def decode_label(
         )
     values = np.asarray(image)
     check_label_values(values, num_classes, ignore_index, path)
+    if image.mode == "P" and palette:
+        check_palette_order(image, values, palette, ignore_index, path)
     return values.astype(np.uint8, copy=False).copy()
+
+
+def check_palette_order(image: Image.Image, values: np.ndarray, palette: Sequence[Sequence[int]],
+                        ignore_index: int, path: Path) -> None:
+    """Raise DataError for a palette PNG whose used colours are all class colours but some under another
+    class's index (a colour-coded label re-saved by a PNG optimiser): read by index, its classes would swap."""
+    stored = image.getpalette() or []
+    class_of = {tuple(int(c) for c in rgb): k for k, rgb in enumerate(palette)}
+    used = [int(i) for i in np.flatnonzero(np.bincount(values.ravel(), minlength=256)) if i != ignore_index]
+    colours = {i: tuple(stored[3 * i:3 * i + 3]) for i in used}
+    if not used or any(colour not in class_of for colour in colours.values()):
+        return  # indices with colours of their own (or none): the ids are the indices
+    moved = [(i, class_of[colour]) for i, colour in colours.items() if class_of[colour] != i]
+    if moved:
+        shown = ", ".join(f"index {i} has class {k}'s colour" for i, k in moved[:_MAX_LISTED])
+        raise DataError(
+            f"a palette label map whose colours are the data set's class colours under other indices ({shown}): "
+            "read by index, as label maps are, those classes would swap",
+            path=path, fix="save it as a single-channel PNG of class ids, or with the palette in class order "
+            "(index k = class k)",
+        )
 
 
 def check_label_values(values: np.ndarray, num_classes: int, ignore_index: int, path: Path) -> None:
@@ -148,10 +180,10 @@ def load_image(path: str | Path, size_hw: tuple[int, int], *, data: bytes | None
 
 def load_label(
     path: str | Path, size_hw: tuple[int, int], num_classes: int, ignore_index: int, *,
-    image_hw: tuple[int, int] | None = None, data: bytes | None = None,
+    image_hw: tuple[int, int] | None = None, data: bytes | None = None, palette: Sequence[Sequence[int]] | None = None,
 ) -> np.ndarray:
     """Decode, validate and nearest-resize a label map to (H, W) uint8; `image_hw` checks its image's size."""
-    label = decode_label(path, num_classes, ignore_index, data)
+    label = decode_label(path, num_classes, ignore_index, data, palette)
     if image_hw is not None:
         check_same_size(image_hw, label.shape[:2], None, Path(path))
     return resize_label(label, size_hw)
@@ -159,12 +191,12 @@ def load_label(
 
 def load_pair(
     image_path: Path, label_path: Path | None, size_hw: tuple[int, int], num_classes: int, ignore_index: int,
-    *, image_data: bytes | None = None, label_data: bytes | None = None,
+    *, image_data: bytes | None = None, label_data: bytes | None = None, palette: Sequence[Sequence[int]] | None = None,
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Decode, validate (including equal sizes) and resize one frame: (image, label or None)."""
     image = decode_image(image_path, image_data)
     if label_path is None:
         return resize_image(image, size_hw), None
-    label = decode_label(label_path, num_classes, ignore_index, label_data)
+    label = decode_label(label_path, num_classes, ignore_index, label_data, palette)
     check_same_size(image.shape[:2], label.shape, Path(image_path), Path(label_path))
     return resize_image(image, size_hw), resize_label(label, size_hw)

@@ -56,7 +56,7 @@ class _Lists:
         spec = self.spec
         assert ref.label is not None
         return load_label(ref.label, spec.resolution, spec.num_classes, spec.ignore_index,
-                          image_hw=image_size(ref.image))
+                          image_hw=image_size(ref.image), palette=spec.palette)
 
 
 def _shares(spec: DatasetSpec, counts: np.ndarray) -> dict[str, Any]:
@@ -223,7 +223,7 @@ def write_montage(spec: DatasetSpec, rows: list[tuple[str, FrameRef | None]], pa
             continue
         canvas.paste(Image.fromarray(load_image(ref.image, spec.resolution)), (layout.image_left, top))
         if ref.label is not None:
-            label = load_label(ref.label, spec.resolution, spec.num_classes, spec.ignore_index)
+            label = load_label(ref.label, spec.resolution, spec.num_classes, spec.ignore_index, palette=spec.palette)
             coloured = colorize(label, spec.palette, spec.ignore_index)
             canvas.paste(Image.fromarray(coloured), (layout.label_left, top))
     _draw_legend(draw, spec, layout, font)

@@ -70,7 +70,7 @@ def _samples(
                 source.add(label_data)
             try:
                 pair = load_pair(ref.image, ref.label, spec.resolution, spec.num_classes, spec.ignore_index,
-                                 image_data=image_data, label_data=label_data)
+                                 image_data=image_data, label_data=label_data, palette=spec.palette)
             except DataError as error:
                 raise DataError(f"{error.message} (row {ref.row} of {listed_csv(spec, fl)})", path=error.path,
                                 fix=error.fix) from None

@@ -48,6 +48,10 @@ def write_label_shard(path: Path, labels: np.ndarray, attrs: dict[str, Any]) -> 
 
 def read_label_shard(path: Path) -> LabelShard:
     """Read a shard, refusing files that are not complete g2a label shards."""
+    if not Path(path).is_file():
+        raise DataError("label shard not found", path=path,
+                        fix="make it with `g2a pseudolabel` (the workflow's pseudolabel_<i> job writes it), or "
+                            "correct the path")
     try:
         with h5py.File(path, "r") as handle:
             attrs = plain_attrs(handle)

@@ -144,6 +144,9 @@ def dataset_from_config(name: str, entry: dict[str, Any], base_dir: str | Path =
     if layout not in LAYOUTS:
         raise ConfigError(f"{where}.layout is {layout!r}", fix=f"use one of {', '.join(LAYOUTS)}")
     classes = tuple(entry["classes"])
+    if repeated := sorted({c for c in classes if classes.count(c) > 1}):
+        raise ConfigError(f"{where}.classes lists {', '.join(map(repr, repeated))} more than once (each class "
+                          "names its own IoU column)", fix="give each class a name of its own")
     palette = tuple(tuple(int(c) for c in rgb) for rgb in entry["palette"])
     if len(palette) != len(classes):
         raise ConfigError(
@@ -164,6 +167,9 @@ def dataset_from_config(name: str, entry: dict[str, Any], base_dir: str | Path =
         if "eval" in item:  # null: no labelled evaluation frames at this height
             evaluation = None if item["eval"] is None else _frame_list_from_config(
                 item["eval"], evaluation or _LABELLED, where=f"{where}.heights[{k}].eval")
+        if evaluation is not None and not evaluation.labelled:
+            raise ConfigError(f"{where}.heights[{k}].eval is a list without labels: nothing to score against",
+                              fix="point eval at a labelled list, or set eval: null for no evaluation there")
         heights.append(HeightSpec(float(item["height"]), sequence, train, evaluation))
     _check_heights(heights, where)
     if not heights[0].train.labelled:
@@ -173,6 +179,12 @@ def dataset_from_config(name: str, entry: dict[str, Any], base_dir: str | Path =
         # AirSim-Drone's test list: rows relative to test/, as the public code reads it
         default = dataclasses.replace(_LABELLED, base="test") if layout == "airsim" else _LABELLED
         test = _frame_list_from_config(entry["test"], default, where=f"{where}.test")
+        if not test.labelled:
+            raise ConfigError(f"{where}.test is a list without labels: nothing to score against",
+                              fix="point test at a labelled list, or set test: null")
+        if test.name in {h.sequence for h in heights}:
+            raise ConfigError(f"{where}.test is named {test.name!r}, as a height's sequence is: both would be one "
+                              "column of the evaluation tables", fix="give the test list a name of its own (name:)")
     root = Path(entry["root"])
     if not root.is_absolute():
         root = Path(base_dir) / root
@@ -202,4 +214,13 @@ def _check_heights(heights: list[HeightSpec], where: str) -> None:
         raise ConfigError(
             f"{where}.heights are out of order ({', '.join(f'{v:g}' for v in values)})",
             fix="list heights from the ground view upwards",
+        )
+    sequences = [h.sequence for h in heights]
+    if shared := sorted({s for s in sequences if sequences.count(s) > 1}):
+        at = ", ".join(f"{h.height:g} m" for h in heights if h.sequence == shared[0])
+        raise ConfigError(
+            f"{where}.heights give sequence {shared[0]!r} to {at}: a height's sequence names its column in the "
+            "evaluation tables, so theirs would be one",
+            fix="give each height a sequence name of its own; lists in one shared folder can say so with "
+                "base: <folder> (README, Data)",
         )

@@ -27,10 +27,11 @@ def check_config_before_jobs():
     """What the schema cannot say (heights in order, known encoder and data sets), before any job starts."""
     from snakemake.exceptions import WorkflowError
 
-    from g2a.config import check_config
+    from g2a.config import check_config, normalize_stage_keys
     from g2a.errors import ConfigError
 
     try:
+        normalize_stage_keys(config, "the workflow config")  # `stages: {3: ...}`: the rules look stage 3 up as "3"
         check_config(config, "the workflow config")
     except ConfigError as error:
         raise WorkflowError(str(error)) from None
