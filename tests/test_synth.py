@@ -87,7 +87,7 @@ def test_layout_and_lists(generated: tuple[Path, DatasetSpec, dict]) -> None:
     assert test_rows == [f"images/test_{k:05d}.png,semantic/test_{k:05d}.png" for k in range(2)]
     assert all((root / "test" / p).is_file() for row in test_rows for p in row.split(","))
     expected = {f"{h.sequence}.csv" for h in spec.heights} | {h.sequence for h in spec.heights}
-    assert {p.name for p in root.iterdir()} == expected | {"test", "synth.json"}
+    assert {p.name for p in root.iterdir()} == expected | {"test", "synth.json", ".g2a-synth"}
     assert not [p for p in root.parent.iterdir() if p.name.startswith(".")]  # no temporary folder left
 
 
@@ -207,6 +207,9 @@ def test_force_never_replaces_a_folder_that_synth_did_not_make(tmp_path: Path) -
     for folder in (root / "car00" / "images", root / "car00"):
         folder.rmdir()
     generate(root, synth_spec(root), tiny(frames=1, test_frames=0), force=True, progress=False)  # empty: fine
+    assert (root / "synth.json").is_file()
+    (root / "synth.json").unlink()  # as Snakemake removes the synth rule's output before rerunning it
+    generate(root, synth_spec(root), tiny(frames=1, test_frames=0), force=True, progress=False)
     assert (root / "synth.json").is_file()
 
 

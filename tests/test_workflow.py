@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -11,7 +13,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from workflow_helpers import REPO, TARGET, copy_run, snakemake, snakemake_command, write_config
+from workflow_helpers import REPO, TARGET, base_config, copy_run, snakemake, snakemake_command, write_config
 
 pytestmark = pytest.mark.slow
 
@@ -199,3 +201,25 @@ def test_jobs_find_g2a_without_an_activated_environment(tmp_path: Path) -> None:
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
     assert (tmp_path / "data/synth/synth.json").is_file()
+
+
+def test_the_synth_rule_reruns_over_its_own_data_but_never_over_a_users(tmp_path: Path) -> None:
+    """Snakemake deletes the synth rule's output (synth.json) before rerunning it; the tree g2a synth made is
+    still replaced, by its marker; a data set of the user's own under the synthetic root is not."""
+    write_config(tmp_path)
+    snakemake(tmp_path, "data/synth/synth.json")
+    first = json.loads((tmp_path / "data/synth/synth.json").read_text())["options"]["seed"]
+    config = base_config()
+    config["datasets"]["synth"]["synth"]["seed"] = first + 1
+    write_config(tmp_path, config)
+    snakemake(tmp_path, "data/synth/synth.json")  # a changed param: reruns
+    assert json.loads((tmp_path / "data/synth/synth.json").read_text())["options"]["seed"] == first + 1
+    for entry in (tmp_path / "data/synth").iterdir():
+        shutil.rmtree(entry) if entry.is_dir() else entry.unlink()
+    (tmp_path / "data/synth/car00").mkdir()
+    (tmp_path / "data/synth/car00/frame.png").write_bytes(b"the user's")
+    config["datasets"]["synth"]["synth"]["seed"] = first + 2
+    write_config(tmp_path, config)
+    result = snakemake(tmp_path, "data/synth/synth.json", check=False)
+    assert result.returncode != 0 and (tmp_path / "data/synth/car00/frame.png").read_bytes() == b"the user's"
+    assert "g2a synth did not make" in (tmp_path / "results/synth/logs/synth.log").read_text()

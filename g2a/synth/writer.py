@@ -34,7 +34,8 @@ from g2a.synth.world import World
 TRAIN_WORLD, TEST_WORLD = 0, 1
 CHUNK = 25  # frames per work item
 PNG_LEVEL = 1  # zlib level: fast; files are small at these resolutions
-SUMMARY = "synth.json"  # written last: its presence marks a root that g2a synth made
+SUMMARY = "synth.json"  # the summary, the workflow's output of the synth rule
+MARKER = ".g2a-synth"  # marks a root that g2a synth made (Snakemake deletes SUMMARY before a rerun)
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS")
 
 
@@ -270,13 +271,14 @@ def _check_replaceable(root: Path, force: bool) -> None:
         return
     if not force:
         raise _exists(root)
-    if root.is_dir() and ((root / SUMMARY).is_file() or not any(root.iterdir())):
+    if root.is_dir() and ((root / MARKER).is_file() or (root / SUMMARY).is_file() or not any(root.iterdir())):
         return
     raise DataError(
-        f"this holds files that g2a synth did not make (no {SUMMARY}), so no synthetic data set replaces it",
+        f"this holds files that g2a synth did not make (no {MARKER}), so no synthetic data set replaces it",
         path=root,
         fix="for data of your own, drop the data set's synth: block from the config; to generate the "
-            "synthetic data set here, move or delete what is there first",
+            "synthetic data set here (an earlier g2a's synthetic data has no marker), move or delete what is "
+            "there first",
     )
 
 
@@ -321,6 +323,7 @@ def generate(root: Path, spec: DatasetSpec, options: SynthOptions, *, force: boo
         _write_lists(tmp, plans)
         summary = _summary(spec, options, plans, counts, frames, time.perf_counter() - started)
         (tmp / SUMMARY).write_text(json.dumps(summary, indent=2) + "\n")
+        (tmp / MARKER).write_text(f"made by g2a synth {summary['g2a_version']}; `g2a synth --force` may replace it\n")
         _install(tmp, root, force)
     except BaseException as error:
         shutil.rmtree(tmp, ignore_errors=True)
