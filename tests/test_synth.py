@@ -194,23 +194,19 @@ def test_existing_root_needs_force(tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == ["data"]
 
 
-def test_force_never_replaces_a_folder_that_synth_did_not_make(tmp_path: Path) -> None:
+def test_force_moves_a_folder_that_synth_did_not_make_aside(tmp_path: Path, caplog: pytest.LogCaptureFixture) -> None:
     root = tmp_path / "data"
     (root / "car00" / "images").mkdir(parents=True)
     (root / "car00" / "images" / "0001.png").write_bytes(b"a user's own frame")
-    with pytest.raises(DataError, match="g2a synth did not make") as caught:
-        generate(root, synth_spec(root), tiny(frames=1, test_frames=0), force=True, progress=False)
-    assert str(root) in str(caught.value) and "synth: block" in str(caught.value)
-    assert (root / "car00" / "images" / "0001.png").read_bytes() == b"a user's own frame"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["data"]  # no temporary tree left beside it
-    root.joinpath("car00", "images", "0001.png").unlink()
-    for folder in (root / "car00" / "images", root / "car00"):
-        folder.rmdir()
-    generate(root, synth_spec(root), tiny(frames=1, test_frames=0), force=True, progress=False)  # empty: fine
-    assert (root / "synth.json").is_file()
+    generate(root, synth_spec(root), tiny(frames=1, test_frames=0), force=True, progress=False)
+    kept = [p for p in tmp_path.iterdir() if p.name.startswith("data.kept-")]
+    assert len(kept) == 1 and (kept[0] / "car00" / "images" / "0001.png").read_bytes() == b"a user's own frame"
+    assert (root / "synth.json").is_file() and "not deleted" in caplog.text and str(kept[0]) in caplog.text
+    caplog.clear()
     (root / "synth.json").unlink()  # as Snakemake removes the synth rule's output before rerunning it
     generate(root, synth_spec(root), tiny(frames=1, test_frames=0), force=True, progress=False)
-    assert (root / "synth.json").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["data", kept[0].name]  # its own tree: replaced
+    assert "not deleted" not in caplog.text
 
 
 def test_failure_leaves_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

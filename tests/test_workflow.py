@@ -203,9 +203,9 @@ def test_jobs_find_g2a_without_an_activated_environment(tmp_path: Path) -> None:
     assert (tmp_path / "data/synth/synth.json").is_file()
 
 
-def test_the_synth_rule_reruns_over_its_own_data_but_never_over_a_users(tmp_path: Path) -> None:
+def test_the_synth_rule_reruns_over_its_own_data_and_keeps_a_users(tmp_path: Path) -> None:
     """Snakemake deletes the synth rule's output (synth.json) before rerunning it; the tree g2a synth made is
-    still replaced, by its marker; a data set of the user's own under the synthetic root is not."""
+    still replaced (its marker); a data set of the user's own under the synthetic root is moved aside, kept."""
     write_config(tmp_path)
     snakemake(tmp_path, "data/synth/synth.json")
     first = json.loads((tmp_path / "data/synth/synth.json").read_text())["options"]["seed"]
@@ -220,6 +220,7 @@ def test_the_synth_rule_reruns_over_its_own_data_but_never_over_a_users(tmp_path
     (tmp_path / "data/synth/car00/frame.png").write_bytes(b"the user's")
     config["datasets"]["synth"]["synth"]["seed"] = first + 2
     write_config(tmp_path, config)
-    result = snakemake(tmp_path, "data/synth/synth.json", check=False)
-    assert result.returncode != 0 and (tmp_path / "data/synth/car00/frame.png").read_bytes() == b"the user's"
-    assert "g2a synth did not make" in (tmp_path / "results/synth/logs/synth.log").read_text()
+    snakemake(tmp_path, "data/synth/synth.json")
+    kept = list((tmp_path / "data").glob("synth.kept-*"))
+    assert len(kept) == 1 and (kept[0] / "car00/frame.png").read_bytes() == b"the user's"
+    assert f"moved to {kept[0].relative_to(tmp_path)}" in (tmp_path / "results/synth/logs/synth.log").read_text()

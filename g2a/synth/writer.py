@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import functools
 import json
+import logging
 import multiprocessing
 import os
 import shutil
@@ -36,6 +37,7 @@ CHUNK = 25  # frames per work item
 PNG_LEVEL = 1  # zlib level: fast; files are small at these resolutions
 SUMMARY = "synth.json"  # the summary, the workflow's output of the synth rule
 MARKER = ".g2a-synth"  # marks a root that g2a synth made (Snakemake deletes SUMMARY before a rerun)
+log = logging.getLogger(__name__)
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS")
 
 
@@ -264,38 +266,35 @@ def _summary(spec: DatasetSpec, options: SynthOptions, plans: list[SequencePlan]
     }
 
 
-def _check_replaceable(root: Path, force: bool) -> None:
-    """Refuse to replace `root` without force, or, with it, a root that is not an earlier `g2a synth` output
-    (its synth.json) nor empty: a data set of the user's own may live there."""
-    if not root.exists():
-        return
-    if not force:
-        raise _exists(root)
-    if root.is_dir() and ((root / MARKER).is_file() or (root / SUMMARY).is_file() or not any(root.iterdir())):
-        return
-    raise DataError(
-        f"this holds files that g2a synth did not make (no {MARKER}), so no synthetic data set replaces it",
-        path=root,
-        fix="for data of your own, drop the data set's synth: block from the config; to generate the "
-            "synthetic data set here (an earlier g2a's synthetic data has no marker), move or delete what is "
-            "there first",
-    )
+def made_by_synth(root: Path) -> bool:
+    """Whether `root` holds an earlier `g2a synth` tree (its marker, or its summary: Snakemake deletes that
+    before rerunning the synth rule) or nothing."""
+    return root.is_dir() and ((root / MARKER).is_file() or (root / SUMMARY).is_file() or not any(root.iterdir()))
 
 
 def _install(tmp: Path, root: Path, force: bool) -> None:
-    """Move the finished tree to `root` (replacing an old one only with force, and only an earlier synth's)."""
-    _check_replaceable(root, force)
+    """Move the finished tree to `root`. With force, an earlier synth's tree there is replaced; anything else
+    (a data set of the user's own, an earlier g2a's tree without the marker) is moved aside, never deleted."""
     if not root.exists():
         os.replace(tmp, root)
         return
-    old = root.with_name(f".{root.name}.old-{os.getpid()}")
-    os.replace(root, old)
+    if not force:
+        raise _exists(root)
+    ours = made_by_synth(root)
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    aside = root.with_name(f".{root.name}.old-{os.getpid()}" if ours else f"{root.name}.kept-{stamp}-{os.getpid()}")
+    os.replace(root, aside)
     try:
         os.replace(tmp, root)
     except OSError:
-        os.replace(old, root)
+        os.replace(aside, root)
         raise
-    shutil.rmtree(old, ignore_errors=True)
+    if ours:
+        shutil.rmtree(aside, ignore_errors=True)
+    else:
+        log.warning("%s held files that g2a synth did not make (no %s): moved to %s, not deleted; delete that "
+                    "folder once nothing in it is needed (for data of your own, drop the data set's synth: "
+                    "block from the config)", root, MARKER, aside)
 
 
 def _exists(root: Path) -> DataError:
@@ -307,7 +306,8 @@ def generate(root: Path, spec: DatasetSpec, options: SynthOptions, *, force: boo
     """Render the data set described by `spec` into `root`; return the summary written to synth.json."""
     root = Path(root)
     _check_spec(spec)
-    _check_replaceable(root, force)
+    if root.exists() and not force:
+        raise _exists(root)
     plans = plan_sequences(spec, options)
     root.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{root.name}.", suffix=".tmp", dir=root.parent))
