@@ -24,6 +24,7 @@ from pathlib import Path
 import yaml
 from cli_runs import G2A, REPO, run
 
+from g2a.config import normalize_stage_keys
 from g2a.report import read_eval_csv
 from g2a.workflow import stage_settings_dict
 
@@ -42,7 +43,9 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--csv", type=Path, default=None, help="also write every world's eval rows here")
     args = parser.parse_args()
     if args.iterations is None:
-        args.iterations = stage_settings_dict(yaml.safe_load(args.config.read_text()), 1)["iterations"]
+        config = yaml.safe_load(args.config.read_text())
+        normalize_stage_keys(config, args.config)  # `stages: {1: ...}` is stage "1"
+        args.iterations = stage_settings_dict(config, 1)["iterations"]
     return args
 
 

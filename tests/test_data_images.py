@@ -101,8 +101,16 @@ def test_a_palette_label_in_class_order_or_with_colours_of_its_own_is_read_by_in
     label = RNG.integers(0, 5, size=(8, 12), dtype=np.uint8)
     in_order = _palette_png(tmp_path / "ordered.png", label, CLASS_COLOURS)
     assert np.array_equal(load_label(in_order, (8, 12), 5, 255, palette=CLASS_COLOURS), label)
-    own = _palette_png(tmp_path / "own.png", label, [(k, k, k) for k in range(5)])  # 0 is black, no class's
-    assert np.array_equal(load_label(own, (8, 12), 5, 255, palette=[*CLASS_COLOURS[:4], (0, 0, 0)]), label)
+    own = _palette_png(tmp_path / "own.png", label, [(k, k, k) for k in range(5)])
+    assert np.array_equal(load_label(own, (8, 12), 5, 255, palette=CLASS_COLOURS), label)
+    # one index alone whose colour (black) happens to be another class's: a chance match, read by index
+    black_last = [*CLASS_COLOURS[:4], (0, 0, 0)]
+    only_zero = _palette_png(tmp_path / "zero.png", np.zeros((8, 12), np.uint8), [(k, k, k) for k in range(5)])
+    assert not load_label(only_zero, (8, 12), 5, 255, palette=black_last).any()
+    # two classes of one colour (the config allows it), saved in class order
+    shared = [(0, 0, 0), (10, 10, 10), (0, 0, 0), *CLASS_COLOURS[3:]]
+    both = _palette_png(tmp_path / "shared.png", label, shared)
+    assert np.array_equal(load_label(both, (8, 12), 5, 255, palette=shared), label)
 
 
 def test_a_palette_label_with_the_class_colours_reordered_is_refused(tmp_path: Path) -> None:
@@ -113,7 +121,7 @@ def test_a_palette_label_with_the_class_colours_reordered_is_refused(tmp_path: P
                            [CLASS_COLOURS[order.index(k)] for k in range(5)])
     text = _message(load_label, swapped, (8, 12), 5, 255, palette=CLASS_COLOURS)
     assert "class colours under other indices" in text and "index 0 has class 1's colour" in text
-    assert str(swapped) in text and "palette in class order" in text
+    assert str(swapped) in text and "palette in class order" in text and "reorder `classes`" in text
     assert load_label(swapped, (8, 12), 5, 255).shape == (8, 12)  # without the classes' colours: by index
 
 

@@ -347,7 +347,7 @@ BAD_CONFIGS = {  # name: (top-level changes, key the error must name, target)
                             None),
     "nothing labelled to evaluate": ({"datasets": _datasets_with(test=None, heights=[
         {"height": 1, "sequence": "car00", "eval": None}, {"height": 2, "sequence": "uav02", "eval": None}])},
-        "datasets.synth", None),
+        "datasets.synth: no labelled frames to evaluate", None),
     "data set folder missing": ({"default_datasets": ["airsim"]}, "data/airsim not found", None),
 }
 

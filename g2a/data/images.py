@@ -106,22 +106,25 @@ def decode_label(
 
 def check_palette_order(image: Image.Image, values: np.ndarray, palette: Sequence[Sequence[int]],
                         ignore_index: int, path: Path) -> None:
-    """Raise DataError for a palette PNG whose used colours are all class colours but some under another
-    class's index (a colour-coded label re-saved by a PNG optimiser): read by index, its classes would swap."""
+    """Raise DataError for a palette PNG whose used colours are distinct class colours, two or more, but some
+    under another class's index (a colour-coded label re-saved by a PNG optimiser, or the config's class
+    order not the files'): read by index, its classes would swap. One colour alone may match by chance."""
     stored = image.getpalette() or []
-    class_of = {tuple(int(c) for c in rgb): k for k, rgb in enumerate(palette)}
+    classes_of: dict[tuple[int, ...], set[int]] = {}
+    for k, rgb in enumerate(palette):
+        classes_of.setdefault(tuple(int(c) for c in rgb), set()).add(k)
     used = [int(i) for i in np.flatnonzero(np.bincount(values.ravel(), minlength=256)) if i != ignore_index]
     colours = {i: tuple(stored[3 * i:3 * i + 3]) for i in used}
-    if not used or any(colour not in class_of for colour in colours.values()):
-        return  # indices with colours of their own (or none): the ids are the indices
-    moved = [(i, class_of[colour]) for i, colour in colours.items() if class_of[colour] != i]
+    if len(used) < 2 or len(set(colours.values())) < len(used) or any(c not in classes_of for c in colours.values()):
+        return  # indices with colours of their own: the ids are the indices
+    moved = [(i, min(classes_of[colour])) for i, colour in colours.items() if i not in classes_of[colour]]
     if moved:
         shown = ", ".join(f"index {i} has class {k}'s colour" for i, k in moved[:_MAX_LISTED])
         raise DataError(
             f"a palette label map whose colours are the data set's class colours under other indices ({shown}): "
             "read by index, as label maps are, those classes would swap",
             path=path, fix="save it as a single-channel PNG of class ids, or with the palette in class order "
-            "(index k = class k)",
+            "(index k = class k); if the files are right, reorder `classes` and `palette` in the config to match",
         )
 
 
