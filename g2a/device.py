@@ -96,7 +96,10 @@ class Precision:
 
     @property
     def label(self) -> str:
-        return self.mode or "fp32"
+        """The precision a checkpoint records: the autocast mode, else what fp32 means on the device."""
+        if self.mode is not None:
+            return self.mode
+        return cuda_fp32_label() if self.device_type == "cuda" else "fp32"
 
     def autocast(self) -> contextlib.AbstractContextManager:
         """A context that runs the forward pass in this precision (a no-op context for fp32)."""
@@ -109,6 +112,13 @@ class Precision:
         if self.mode != "fp16":
             return None
         return torch.amp.GradScaler(self.device_type)
+
+
+def cuda_fp32_label() -> str:
+    """"tf32" where cuDNN runs fp32 convolutions in TensorFloat-32 (PyTorch's default on Ampere and newer
+    GPUs: a 10-bit mantissa), else "fp32"; for the current CUDA device."""
+    tf32 = torch.backends.cudnn.conv.fp32_precision == "tf32"
+    return "tf32" if tf32 and torch.cuda.get_device_capability() >= (8, 0) else "fp32"
 
 
 def resolve_precision(amp: str | None, device: torch.device, key: str = "train.amp") -> Precision:

@@ -10,6 +10,7 @@ import pytest
 import torch
 from test_train import MODEL, SETTINGS, _data, _job
 
+from g2a.device import cuda_fp32_label
 from g2a.inference import model_from_checkpoint, predict_batches
 from g2a.models import load_checkpoint
 from g2a.train.settings import StageSettings
@@ -26,7 +27,22 @@ def _gpu_check():
     return module
 
 
-def test_cuda_fp32_losses_match_the_cpu() -> None:
+def _native_bf16() -> bool:
+    return torch.cuda.is_bf16_supported(including_emulation=False)
+
+
+@pytest.fixture
+def cuda_backend_flags():
+    """gpu_check's deterministic settings for one test, then the process's own again (the stages' default)."""
+    flags = [(torch.backends.cudnn, "deterministic"), (torch.backends.cudnn, "benchmark"),
+             (torch.backends.cudnn.conv, "fp32_precision"), (torch.backends.cuda.matmul, "fp32_precision")]
+    saved = [(owner, name, getattr(owner, name)) for owner, name in flags]
+    yield
+    for owner, name, value in saved:
+        setattr(owner, name, value)
+
+
+def test_cuda_fp32_losses_match_the_cpu(cuda_backend_flags: None) -> None:
     check = _gpu_check()
     check.deterministic_cuda()
     batches = check.make_batches(4, 2, (32, 48), 9, seed=0)
@@ -35,18 +51,20 @@ def test_cuda_fp32_losses_match_the_cpu() -> None:
     cpu = check.train(state, batches, torch.device("cpu"), None, **common)
     cuda = check.train(state, batches, torch.device("cuda"), None, **common)
     assert check.max_relative_difference(cuda.losses, cpu.losses) < 1e-2, (cpu.losses, cuda.losses)
-    for amp in ("bf16", "fp16"):
+    for amp in ("bf16", "fp16") if _native_bf16() else ("fp16",):
         mixed = check.train(state, batches, torch.device("cuda"), amp, **common)
         assert all(math.isfinite(v) for v in mixed.losses) and mixed.name == f"cuda {amp}"
 
 
 @pytest.mark.parametrize("amp", [None, "bf16", "fp16"])
 def test_mixview_stage_and_inference_on_cuda(tmp_path: Path, amp: str | None) -> None:
+    if amp == "bf16" and not _native_bf16():
+        pytest.skip(f"{torch.cuda.get_device_name()} has no native bf16 (train.amp: bf16 is refused there)")
     cuda = torch.device("cuda")
     settings = StageSettings(**SETTINGS, amp=amp)  # 6 iterations, resumable state saved at 2 and 4
     path = train_stage(_data(), settings, MODEL, _job(tmp_path, "cuda"), cuda)
     weights, meta = load_checkpoint(path)
-    assert meta["precision"] == (amp or "fp32")
+    assert meta["precision"] == (amp or cuda_fp32_label())  # fp32: "tf32" on Ampere and newer (cuDNN's default)
     assert all(w.device.type == "cpu" and torch.isfinite(w).all() for w in weights.values()
                if w.dtype.is_floating_point)
     model, _ = model_from_checkpoint(path, cuda)

@@ -117,3 +117,18 @@ def test_fp16_autocast_and_scaler_run_where_amp_is_enabled(tmp_path: Path, monke
     weights, meta = load_checkpoint(path)
     assert meta["precision"] == "fp16"
     assert all(torch.isfinite(w).all() for w in weights.values() if w.dtype.is_floating_point)
+
+
+def test_fp32_on_a_gpu_that_runs_convolutions_in_tf32_is_recorded_as_tf32(monkeypatch: pytest.MonkeyPatch) -> None:
+    """PyTorch runs cuDNN's fp32 convolutions in TensorFloat-32 on Ampere and newer: the checkpoint says so."""
+    conv = torch.backends.cudnn.conv
+    monkeypatch.setattr(torch.cuda, "get_device_capability", lambda device=None: (8, 0))
+    assert conv.fp32_precision == "tf32"  # PyTorch's default
+    assert Precision(None, "cuda").label == "tf32" and Precision("bf16", "cuda").label == "bf16"
+    try:
+        conv.fp32_precision = "ieee"
+        assert Precision(None, "cuda").label == "fp32"
+    finally:
+        conv.fp32_precision = "tf32"
+    monkeypatch.setattr(torch.cuda, "get_device_capability", lambda device=None: (7, 5))  # Turing: no TF32
+    assert Precision(None, "cuda").label == "fp32" and Precision(None, "cpu").label == "fp32"

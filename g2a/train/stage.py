@@ -3,7 +3,8 @@
 The same trainer serves the baselines: Ground-only and the Oracle (`unlabelled_loss="none"`),
 Pseudo-Labeling (Ψ holds N_1's labels of every height) and ClassMix (`unlabelled_loss="classmix"`).
 A stage saves its resumable state every `checkpoint_every` iterations to a path outside its declared
-outputs; a restarted stage continues from it and ends with the same weights as an uninterrupted run.
+outputs; a restarted stage continues from it and, on the CPU, ends with the same weights as an
+uninterrupted run (CUDA's kernels are not bitwise deterministic).
 Its curve (g2a.train.curve) records which attempt each row came from and the training time of every
 attempt, so that a resumed job's cost is known.
 
