@@ -17,7 +17,8 @@ log = logging.getLogger(__name__)
 
 
 def resolve_device(name: str = "auto") -> torch.device:
-    """'auto' -> CUDA when available, else CPU; 'cpu'; 'cuda' or 'cuda:N' (ConfigError when absent)."""
+    """'auto' -> CUDA when available, else CPU; 'cpu'; 'cuda' or 'cuda:N' (ConfigError when absent; cuda:N
+    becomes the current CUDA device)."""
     name = str(name).strip().lower()
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
@@ -41,6 +42,8 @@ def resolve_device(name: str = "auto") -> torch.device:
         if device.index is not None and device.index >= count:
             raise ConfigError(f"device {name!r} requested but only {count} CUDA device(s) are visible",
                               fix=f"use cuda:0 .. cuda:{count - 1} or `device: auto`")
+        if device.index is not None:
+            torch.cuda.set_device(device)  # what asks "the current device" (bf16 support, pinned copies) asks it
         return device
     raise ConfigError(f"unknown device {name!r} (key device)", fix="use auto, cpu, cuda or cuda:N")
 

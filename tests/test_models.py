@@ -313,6 +313,18 @@ def test_resolve_device():
         assert "device: cpu" in str(info.value)
 
 
+def test_cuda_n_becomes_the_current_device(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Else what asks the current device (bf16 support, pinned copies) would ask GPU 0 for cuda:1's job."""
+    chosen = []
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    monkeypatch.setattr(torch.cuda, "device_count", lambda: 2)
+    monkeypatch.setattr(torch.cuda, "set_device", chosen.append)
+    assert resolve_device("cuda:1") == torch.device("cuda:1") and chosen == [torch.device("cuda:1")]
+    assert resolve_device("cuda") == torch.device("cuda") and len(chosen) == 1  # no index: left as it is
+    with pytest.raises(ConfigError, match="only 2 CUDA device"):
+        resolve_device("cuda:2")
+
+
 def test_set_threads():
     before = torch.get_num_threads()
     try:
