@@ -203,6 +203,22 @@ def test_every_rule_that_runs_g2a_has_a_code_param() -> None:
             assert "source_hash(" in block, f"{path.name}: rule {name} runs g2a without a code param"
 
 
+def test_every_rule_that_runs_a_model_takes_a_model_job_which_the_local_profile_caps_at_one() -> None:
+    """On a GPU workstation a larger --cores would otherwise put several models on the one GPU at once."""
+    import yaml
+
+    repo = Path(__file__).resolve().parents[1]
+    assert "model_jobs=1" in yaml.safe_load((repo / "profiles" / "default" / "config.yaml").read_text())["resources"]
+    models = 0
+    for path in sorted((repo / "workflow" / "rules").glob("*.smk")):
+        for block in re.split(r"\n\s*rule\b", path.read_text())[1:]:
+            shell = block.split("shell:", 1)[-1]
+            if re.search(r"(g2a|\{params\.launcher}) (train|pseudolabel|eval) ", shell):
+                models += 1
+                assert "model_jobs=1" in block.split("shell:", 1)[0], f"{path.name}: {block[:80]!r}"
+    assert models == 6  # train, pseudolabel, eval of the chain and of the baselines
+
+
 def test_a_frame_stores_param_holds_only_what_the_store_is_made_from(tmp_path: Path) -> None:
     """A palette colour, synth.workers or another height's list reruns no prepare job; the resolution does."""
     from g2a.workflow import prepare_params, synth_params

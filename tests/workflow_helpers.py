@@ -25,8 +25,10 @@ def snakemake_env() -> dict[str, str]:
 
 def snakemake_command(workdir: Path, *args: str, profile: str = "default") -> list[str]:
     """The command line of a snakemake run on the repo's Snakefile with `workdir`'s test.yaml."""
+    # the tiny jobs run two at a time (one thread each): two model jobs too, not the profile's one
     return [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "--profile",
-            str(REPO / "profiles" / profile), *args, "--configfile", str(workdir / "test.yaml")]
+            str(REPO / "profiles" / profile), *args, "--configfile", str(workdir / "test.yaml"),
+            "--resources", "model_jobs=2"]
 
 
 def snakemake(workdir: Path, *args: str, check: bool = True) -> subprocess.CompletedProcess[str]:

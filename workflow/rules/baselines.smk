@@ -26,6 +26,7 @@ rule pseudolabel_by_ground_only:
     resources:
         mem_mb=4000,
         runtime=30,
+        model_jobs=1,  # one model (on the GPU where there is one): profiles/default runs one at a time
     shell:
         "g2a pseudolabel --config {params.config} --checkpoint {input.checkpoint} --frames {input.frames} "
         "--height {params.height} --out {output} --threads {threads} --no-progress > {log} 2>&1"
@@ -66,6 +67,7 @@ rule train_baseline:
     resources:
         mem_mb=8000,
         runtime=240,
+        model_jobs=1,  # one model (on the GPU where there is one): profiles/default runs one at a time
     shell:
         "{params.launcher} train --config {params.config} --stage {wildcards.method} {params.labelled} {params.producers} "
         "{params.unlabelled} "
@@ -97,6 +99,7 @@ rule eval_baseline:
     resources:
         mem_mb=4000,
         runtime=30,
+        model_jobs=1,  # one model (on the GPU where there is one): profiles/default runs one at a time
     shell:
         "g2a eval --config {params.config} --checkpoint {input.checkpoint} {params.targets} --model-name {wildcards.method} "
         "--out {output} --threads {threads} --no-progress > {log} 2>&1"

@@ -39,6 +39,7 @@ for _i in range(1, MAX_STAGES + 1):
             resources:
                 mem_mb=4000,
                 runtime=30,
+                model_jobs=1,  # one model (on the GPU where there is one): profiles/default runs one at a time
             shell:
                 "g2a pseudolabel --config {params.config} --checkpoint {input.checkpoint} "
                 "--frames {input.frames} --height {params.height} --out {output.nearest} {params.refresh} "
@@ -79,6 +80,7 @@ for _i in range(1, MAX_STAGES + 1):
         resources:
             mem_mb=8000,
             runtime=120,
+            model_jobs=1,  # one model (on the GPU where there is one): profiles/default runs one at a time
         shell:
             "{params.launcher} train --config {params.config} --stage {params.stage} {params.labelled} {params.producers} "
             "{params.unlabelled} {params.init} --settings '{params.settings_json}' "
@@ -109,6 +111,7 @@ for _i in range(1, MAX_STAGES + 1):
         resources:
             mem_mb=4000,
             runtime=30,
+            model_jobs=1,  # one model (on the GPU where there is one): profiles/default runs one at a time
         shell:
             "g2a eval --config {params.config} --checkpoint {input.checkpoint} {params.targets} --model-name {params.model_name} "
             "--out {output} --threads {threads} --no-progress > {log} 2>&1"
