@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 
+from g2a.distributed import World
 from g2a.errors import ConfigError
 from g2a.models import load_checkpoint
 from g2a.train import stage as stage_module
@@ -64,6 +65,18 @@ def test_settings_reject_unknown_keys_and_bad_values() -> None:
         stage_settings({"unlabelled_loss": "fixmatch"})
     with pytest.raises(ConfigError, match="mixview_teacher"):
         stage_settings({"mixview_teacher": "student"})
+
+
+def test_a_batch_of_one_image_is_refused_before_batchnorm_fails_on_it(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match=r"train.batch_labelled is 1: BatchNorm .* two images"):
+        stage_settings({"batch_labelled": 1})
+    with pytest.raises(ConfigError, match=r"train.batch_unlabelled is 1"):
+        stage_settings({"batch_unlabelled": 1, "unlabelled_loss": "mixview"})
+    stage_settings({"batch_unlabelled": 1, "unlabelled_loss": "none"})  # no unlabelled batch: not checked
+    # two processes on the CPU normalise their own shares: 2 over 2 is one image a process
+    settings = StageSettings(**{**SETTINGS, "processes": 2})
+    with pytest.raises(ConfigError, match=r"batch_labelled is 2 over 2 processes, 1 image a process"):
+        train_stage(_data(), settings, MODEL, _job(tmp_path, "ddp"), torch.device("cpu"), World(rank=0, size=2))
 
 
 def _data(seed: int = 0, frames: int = 6, size: tuple[int, int] = (32, 48)) -> StageData:

@@ -78,12 +78,20 @@ class StageSettings:
             raise ConfigError("train.batch_unlabelled must be at least 1 when an unlabelled loss is used")
         self._check_shares()
 
-    def _check_shares(self) -> None:
-        """Each of the `processes` ranks trains on an equal, disjoint share of every batch."""
+    def batches(self) -> dict[str, int]:
+        """The global batch sizes this stage trains with, by key."""
         batches = {"batch_labelled": self.batch_labelled}
         if self.uses_unlabelled:
             batches["batch_unlabelled"] = self.batch_unlabelled
-        for key, batch in batches.items():
+        return batches
+
+    def _check_shares(self) -> None:
+        """Each of the `processes` ranks trains on an equal, disjoint share of every batch, and BatchNorm (the
+        decoder's image-pooling branch normalises one value per image and channel) needs two images or more."""
+        for key, batch in self.batches().items():
+            if batch < 2:
+                raise ConfigError(f"train.{key} is {batch}: BatchNorm layers need two images or more a batch "
+                                  "in training", fix=f"set train.{key} to 2 or more")
             if batch % self.processes:
                 raise ConfigError(f"train.{key} ({batch}) is not a multiple of train.processes ({self.processes})",
                                   fix="make every batch a multiple of the process count (the batch is global)")
