@@ -148,12 +148,13 @@ def test_resumed_stage_equals_uninterrupted_bitwise(tmp_path: Path, monkeypatch:
     assert untimed(curves[0]) == untimed(curves[1]), "the resumed curve's losses equal the uninterrupted one's"
 
 
-@pytest.mark.parametrize("change", ["code", "settings"])
+@pytest.mark.parametrize("change", ["code", "settings", "device"])
 def test_a_state_of_other_training_code_or_settings_is_not_resumed(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                                                    capsys: pytest.CaptureFixture[str],
                                                                    change: str) -> None:
     """g2a's training sources and the stage's settings are part of the run key: after a kill, edited code or
-    another learning rate trains the stage anew rather than resuming the saved state."""
+    another learning rate trains the stage anew rather than resuming the saved state; so does another device
+    or precision, which the checkpoint records for the whole stage."""
     torch.set_num_threads(1)
     settings = StageSettings(**SETTINGS, unlabelled_loss="mixview")
     crashed = _job(tmp_path, "crash")
@@ -171,13 +172,18 @@ def test_a_state_of_other_training_code_or_settings_is_not_resumed(tmp_path: Pat
     key = stage_module.run_key(settings, MODEL, crashed.provenance)
     if change == "code":
         monkeypatch.setattr(stage_module, "source_hash", lambda kind: f"edited {kind} sources")
-    else:
+    elif change == "settings":
         settings = StageSettings(**{**SETTINGS, "lr": 0.02}, unlabelled_loss="mixview")
-    assert stage_module.run_key(settings, MODEL, crashed.provenance) != key
+    else:  # a state saved by a GPU run under fp16, resumed on the CPU (its key: the same settings)
+        state = torch.load(crashed.state, map_location="cpu", weights_only=True)
+        assert state["trained_as"] == "fp32 on cpu"
+        torch.save({**state, "trained_as": "fp16 on cuda"}, crashed.state)
+    assert (stage_module.run_key(settings, MODEL, crashed.provenance) != key) == (change != "device")
     capsys.readouterr()
     train_stage(_data(), settings, MODEL, crashed, CPU)
     out = capsys.readouterr().out
     assert "ignoring training state" in out and "resuming" not in out
+    assert ("trained in fp16 on cuda, this run trains in fp32 on cpu" in out) == (change == "device")
     assert len(crashed.curve.read_text().splitlines()) == 2 and crashed.checkpoint.is_file()
 
 

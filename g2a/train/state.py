@@ -24,6 +24,11 @@ def rng_state(run: _Run) -> dict[str, Any]:
     return {"generator": run.generator.get_state(), "torch_rng": torch.get_rng_state(), "cuda_rng": cuda}
 
 
+def trained_as(run: _Run) -> str:
+    """The device type and precision a run trains in, which its checkpoint records for the whole stage."""
+    return f"{run.precision.label} on {run.device.type}"
+
+
 def save_state(path: Path, key: str, run: _Run, ranks: list[dict[str, Any]] | None = None) -> None:
     """Write everything a resume needs: weights, optimiser, GradScaler, RNG states, sampler positions, curve,
     and the training time and attempt so far.
@@ -45,6 +50,7 @@ def save_state(path: Path, key: str, run: _Run, ranks: list[dict[str, Any]] | No
         "window": run.window,  # the losses the next curve row averages: a resumed curve equals an uninterrupted one
         "seconds": run.seconds(),
         "attempt": run.attempt,
+        "trained_as": trained_as(run),
     }
     with atomic_path(path) as tmp:
         torch.save(state, tmp)
@@ -62,6 +68,10 @@ def load_state(path: Path, key: str, run: _Run) -> bool:
     if state.get("key") != key or len(state.get("ranks", [])) != run.world.size:
         print(f"ignoring training state {path}: it belongs to another configuration, inputs or training code; "
               "starting over")
+        return False
+    if state.get("trained_as", trained_as(run)) != trained_as(run):  # states saved before it was kept: as now
+        print(f"ignoring training state {path}: it was trained in {state['trained_as']}, this run trains in "
+              f"{trained_as(run)}, and a checkpoint records one precision and device; starting over")
         return False
     run.model.load_state_dict(state["model"])
     run.optimizer.load_state_dict(state["optimizer"])
