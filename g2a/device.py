@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
 import platform
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,7 +43,7 @@ def resolve_device(name: str = "auto") -> torch.device:
         if device.index is not None and device.index >= count:
             raise ConfigError(f"device {name!r} requested but only {count} CUDA device(s) are visible",
                               fix=f"use cuda:0 .. cuda:{count - 1} or `device: auto`")
-        if device.index is not None:
+        if device.index is not None and int(os.environ.get("WORLD_SIZE", "1")) == 1:  # torchrun: LOCAL_RANK's
             torch.cuda.set_device(device)  # what asks "the current device" (bf16 support, pinned copies) asks it
         return device
     raise ConfigError(f"unknown device {name!r} (key device)", fix="use auto, cpu, cuda or cuda:N")

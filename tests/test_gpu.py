@@ -10,7 +10,6 @@ import pytest
 import torch
 from test_train import MODEL, SETTINGS, _data, _job
 
-from g2a.device import cuda_fp32_label
 from g2a.inference import model_from_checkpoint, predict_batches
 from g2a.models import load_checkpoint
 from g2a.train.settings import StageSettings
@@ -64,7 +63,8 @@ def test_mixview_stage_and_inference_on_cuda(tmp_path: Path, amp: str | None) ->
     settings = StageSettings(**SETTINGS, amp=amp)  # 6 iterations, resumable state saved at 2 and 4
     path = train_stage(_data(), settings, MODEL, _job(tmp_path, "cuda"), cuda)
     weights, meta = load_checkpoint(path)
-    assert meta["precision"] == (amp or cuda_fp32_label())  # fp32: "tf32" on Ampere and newer (cuDNN's default)
+    tf32 = torch.cuda.get_device_capability() >= (8, 0)  # cuDNN's default: fp32 convolutions in TF32 there
+    assert meta["precision"] == (amp or ("tf32" if tf32 else "fp32"))
     assert all(w.device.type == "cpu" and torch.isfinite(w).all() for w in weights.values()
                if w.dtype.is_floating_point)
     model, _ = model_from_checkpoint(path, cuda)

@@ -67,15 +67,14 @@ def test_settings_reject_unknown_keys_and_bad_values() -> None:
         stage_settings({"mixview_teacher": "student"})
 
 
-def test_a_batch_of_one_image_is_refused_before_batchnorm_fails_on_it(tmp_path: Path) -> None:
-    with pytest.raises(ConfigError, match=r"train.batch_labelled is 1: BatchNorm .* two images"):
-        stage_settings({"batch_labelled": 1})
-    with pytest.raises(ConfigError, match=r"train.batch_unlabelled is 1"):
-        stage_settings({"batch_unlabelled": 1, "unlabelled_loss": "mixview"})
-    stage_settings({"batch_unlabelled": 1, "unlabelled_loss": "none"})  # no unlabelled batch: not checked
-    # two processes on the CPU normalise their own shares: 2 over 2 is one image a process
-    settings = StageSettings(**{**SETTINGS, "processes": 2})
-    with pytest.raises(ConfigError, match=r"batch_labelled is 2 over 2 processes, 1 image a process"):
+def test_a_forward_pass_of_one_image_is_refused_before_batchnorm_fails_on_it(tmp_path: Path) -> None:
+    """The labelled batch and the mixed samples go through the model together: their sum must be 2 or more."""
+    with pytest.raises(ConfigError, match=r"train.batch_labelled is 1 and no unlabelled batch .* two images"):
+        stage_settings({"batch_labelled": 1, "unlabelled_loss": "none"})
+    stage_settings({"batch_labelled": 1, "batch_unlabelled": 1, "unlabelled_loss": "mixview"})  # 2 a pass
+    # two processes on the CPU normalise their own shares: 2 supervised images over 2 is one image a process
+    settings = StageSettings(**{**SETTINGS, "unlabelled_loss": "none", "processes": 2})
+    with pytest.raises(ConfigError, match=r"2 images a forward pass \(batch_labelled 2\) over 2 processes is 1 a"):
         train_stage(_data(), settings, MODEL, _job(tmp_path, "ddp"), torch.device("cpu"), World(rank=0, size=2))
 
 

@@ -213,10 +213,10 @@ def test_every_rule_that_runs_a_model_takes_a_model_job_which_the_local_profile_
     for path in sorted((repo / "workflow" / "rules").glob("*.smk")):
         for block in re.split(r"\n\s*rule\b", path.read_text())[1:]:
             shell = block.split("shell:", 1)[-1]
-            if re.search(r"(g2a|\{params\.launcher}) (train|pseudolabel|eval) ", shell):
+            if re.search(r"(g2a|\{params\.launcher}) (train|pseudolabel|eval|paper qualitative) ", shell):
                 models += 1
                 assert "model_jobs=1" in block.split("shell:", 1)[0], f"{path.name}: {block[:80]!r}"
-    assert models == 6  # train, pseudolabel, eval of the chain and of the baselines
+    assert models == 7  # train, pseudolabel, eval of the chain and of the baselines; the prediction figure
 
 
 def test_a_frame_stores_param_holds_only_what_the_store_is_made_from(tmp_path: Path) -> None:

@@ -85,13 +85,19 @@ class StageSettings:
             batches["batch_unlabelled"] = self.batch_unlabelled
         return batches
 
+    @property
+    def images_per_step(self) -> int:
+        """Images of one forward pass (the labelled batch and the mixed samples go through the model together)."""
+        return sum(self.batches().values())
+
     def _check_shares(self) -> None:
         """Each of the `processes` ranks trains on an equal, disjoint share of every batch, and BatchNorm (the
         decoder's image-pooling branch normalises one value per image and channel) needs two images or more."""
+        if self.images_per_step < 2:
+            raise ConfigError(f"train.batch_labelled is {self.batch_labelled} and no unlabelled batch goes with it: "
+                              "BatchNorm layers need two images or more a forward pass in training",
+                              fix="set train.batch_labelled to 2 or more")
         for key, batch in self.batches().items():
-            if batch < 2:
-                raise ConfigError(f"train.{key} is {batch}: BatchNorm layers need two images or more a batch "
-                                  "in training", fix=f"set train.{key} to 2 or more")
             if batch % self.processes:
                 raise ConfigError(f"train.{key} ({batch}) is not a multiple of train.processes ({self.processes})",
                                   fix="make every batch a multiple of the process count (the batch is global)")

@@ -130,13 +130,13 @@ def train_stage(data: StageData, settings: StageSettings, model_settings: ModelS
         raise ConfigError(f"train.processes is {settings.processes} but {world.size} process(es) run this stage",
                           fix=f"launch with torchrun --nproc_per_node={settings.processes} (the workflow does), "
                               "or set train.processes to the number of processes")
-    if world.size > 1 and device.type != "cuda":  # SyncBatchNorm (CUDA only) pools the ranks' shares
-        for batch_key, batch in settings.batches().items():
-            if batch // world.size < 2:
-                raise ConfigError(
-                    f"train.{batch_key} is {batch} over {world.size} processes, {batch // world.size} image a "
-                    f"process: on {device.type} each process normalises its own share, and BatchNorm needs two",
-                    fix=f"set train.{batch_key} to {2 * world.size} or more, or run fewer processes")
+    share = settings.images_per_step // world.size
+    if world.size > 1 and device.type != "cuda" and share < 2:  # SyncBatchNorm (CUDA only) pools the shares
+        batches = ", ".join(f"{key} {batch}" for key, batch in settings.batches().items())
+        raise ConfigError(
+            f"train: {settings.images_per_step} images a forward pass ({batches}) over {world.size} processes is "
+            f"{share} a process: on {device.type} each process normalises its own share, and BatchNorm needs two",
+            fix=f"give {2 * world.size} images a step or more, or run fewer processes")
     key = run_key(settings, model_settings, job.provenance)
     run = _new_run(data, settings, model_settings, job, device, world)
     resumed = load_state(job.state, key, run)

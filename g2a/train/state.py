@@ -25,8 +25,9 @@ def rng_state(run: _Run) -> dict[str, Any]:
 
 
 def trained_as(run: _Run) -> str:
-    """The device type and precision a run trains in, which its checkpoint records for the whole stage."""
-    return f"{run.precision.label} on {run.device.type}"
+    """The precision setting and device type a run trains in, which its checkpoint records for the whole stage
+    (the setting, not `Precision.label`: every rank must reach the same verdict, whatever its GPU)."""
+    return f"{run.precision.mode or 'fp32'} on {run.device.type}"
 
 
 def save_state(path: Path, key: str, run: _Run, ranks: list[dict[str, Any]] | None = None) -> None:

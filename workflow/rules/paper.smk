@@ -212,6 +212,7 @@ rule paper_qualitative:
     resources:
         mem_mb=2000,
         runtime=10,
+        model_jobs=1,  # predicts with each method's model, one after another
     shell:
         "g2a paper qualitative --config {params.config} --dataset {wildcards.dataset} {params.models} "
         "{params.stores} --frames {params.frames} --plot {output} --threads {threads} > {log} 2>&1"
