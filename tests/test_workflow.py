@@ -70,6 +70,15 @@ def test_changing_stage_k_reruns_exactly_its_descendants(finished_run: Path, tmp
     assert (workdir / "results/synth/ours/N3.pt").read_bytes() != old_n3
 
 
+def test_a_setting_that_decides_no_weights_reruns_nothing(finished_run: Path, tmp_path: Path) -> None:
+    """checkpoint_every (a resumed stage equals an uninterrupted one) reaches the jobs but retrains nothing."""
+    workdir = copy_run(finished_run, tmp_path)
+    write_config(workdir, train={"checkpoint_every": 3})
+    assert planned_jobs(workdir, TARGET) == {}
+    write_config(workdir, train={"lr": 0.02})  # one that does: every training job
+    assert planned_jobs(workdir, TARGET).get("train_4") == 1
+
+
 def test_a_job_reads_its_runs_config_whatever_the_effective_file_holds_by_then(finished_run: Path,
                                                                                tmp_path: Path) -> None:
     """Another invocation in the folder may rewrite results/.config/effective.yaml while a run's jobs go on (a

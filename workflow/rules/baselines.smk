@@ -49,7 +49,8 @@ rule train_baseline:
         config=CONFIG_FILE,
         hyperparameters=lambda wc: training_params(baseline_settings_dict(config, wc.method, replica_chain(wc).seed),
                                                    config.get("model", {})),
-        settings_json=lambda wc: json.dumps(baseline_settings_dict(config, wc.method, replica_chain(wc).seed)),
+        # a derived param (a function of `input`): not compared for reruns, `hyperparameters` is (chain.smk)
+        settings_json=lambda wc, input: json.dumps(baseline_settings_dict(config, wc.method, replica_chain(wc).seed)),
         launcher=lambda wc: train_launcher(baseline_settings_dict(config, wc.method, replica_chain(wc).seed)),
         labelled=lambda wc: " ".join(f"--labelled {s}" + (f"={x}" if x else "")
                                      for s, x in baselines_of(wc).sources(wc.method)[0]),

@@ -61,7 +61,9 @@ for _i in range(1, MAX_STAGES + 1):
             config=CONFIG_FILE,
             stage=f"N{_i}",
             hyperparameters=lambda wc, i=_i: train_hyperparameters(wc, i),
-            settings_json=lambda wc, i=_i: json.dumps(chain_of(wc).settings(config, i)),
+            # every setting the job reads, `checkpoint_every` too; a function of `input` is a derived param,
+            # which Snakemake does not compare for reruns: `hyperparameters` (what decides the weights) is
+            settings_json=lambda wc, input, i=_i: json.dumps(chain_of(wc).settings(config, i)),
             # `g2a`, or torchrun with train.processes processes (DDP): bound here, not in the shell text
             launcher=lambda wc, i=_i: train_launcher(chain_of(wc).settings(config, i)),
             labelled=lambda wc, input, i=_i: labelled_args(wc, input, i),
