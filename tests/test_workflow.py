@@ -110,7 +110,10 @@ def test_swapped_hyperparameters_are_noticed(finished_run: Path, tmp_path: Path)
     assert (train["iterations"], train["checkpoint_every"]) == (4, 2)
     train["iterations"], train["checkpoint_every"] = 2, 4  # the same two values, swapped between keys
     (workdir / "test.yaml").write_text(yaml.safe_dump(config))
-    assert set(planned_jobs(workdir, TARGET)) >= {"train_1", "train_2", "train_3", "train_4"}
+    planned = set(planned_jobs(workdir, TARGET))
+    assert planned >= {"train_2", "train_3", "train_4"}
+    # N_1 trains stages."1".iterations, and checkpoint_every decides no weights: nothing of N_1's changed
+    assert "train_1" not in planned
 
 
 def test_killed_training_resumes_from_its_saved_state(finished_run: Path, tmp_path: Path) -> None:
