@@ -101,10 +101,15 @@ def check_config(config: dict[str, Any], source: str | Path = "config") -> None:
         check_encoder(encoder, source)
 
 
+def most_stages(config: dict[str, Any]) -> int:
+    """The longest chain of the config's data sets: its number of heights (the workflow's stage rules)."""
+    return max((len(entry.get("heights") or []) for entry in (config.get("datasets") or {}).values()), default=0)
+
+
 def check_stage_keys(config: dict[str, Any], source: str | Path = "config") -> None:
     """Every `stages.<i>` names a stage some data set has (1 = N_1, the ground stage), written as the rules
     look it up (no leading zero), so that no override is silently never applied."""
-    most = max((len(entry.get("heights") or []) for entry in (config.get("datasets") or {}).values()), default=0)
+    most = most_stages(config)
     for key in config.get("stages") or {}:
         text = str(key)
         if not text.isdigit() or text != str(int(text)) or not 1 <= int(text) <= most:

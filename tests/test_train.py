@@ -173,16 +173,16 @@ def test_a_state_of_other_training_code_or_settings_is_not_resumed(tmp_path: Pat
         monkeypatch.setattr(stage_module, "source_hash", lambda kind: f"edited {kind} sources")
     elif change == "settings":
         settings = StageSettings(**{**SETTINGS, "lr": 0.02}, unlabelled_loss="mixview")
-    else:  # a state saved by a GPU run under fp16, resumed on the CPU (its key: the same settings)
+    else:  # a state saved by a GPU run, resumed on the CPU (its key: the same settings)
         state = torch.load(crashed.state, map_location="cpu", weights_only=True)
-        assert state["trained_as"] == "fp32 on cpu"
-        torch.save({**state, "trained_as": "fp16 on cuda"}, crashed.state)
+        assert state["device_type"] == "cpu"
+        torch.save({**state, "device_type": "cuda"}, crashed.state)
     assert (stage_module.run_key(settings, MODEL, crashed.provenance) != key) == (change != "device")
     capsys.readouterr()
     train_stage(_data(), settings, MODEL, crashed, CPU)
     out = capsys.readouterr().out
     assert "ignoring training state" in out and "resuming" not in out
-    assert ("trained in fp16 on cuda, this run trains in fp32 on cpu" in out) == (change == "device")
+    assert ("trained on cuda, this run trains on cpu" in out) == (change == "device")
     assert len(crashed.curve.read_text().splitlines()) == 2 and crashed.checkpoint.is_file()
 
 

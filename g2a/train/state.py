@@ -24,12 +24,6 @@ def rng_state(run: _Run) -> dict[str, Any]:
     return {"generator": run.generator.get_state(), "torch_rng": torch.get_rng_state(), "cuda_rng": cuda}
 
 
-def trained_as(run: _Run) -> str:
-    """The precision setting and device type a run trains in, which its checkpoint records for the whole stage
-    (the setting, not `Precision.label`: every rank must reach the same verdict, whatever its GPU)."""
-    return f"{run.precision.mode or 'fp32'} on {run.device.type}"
-
-
 def save_state(path: Path, key: str, run: _Run, ranks: list[dict[str, Any]] | None = None) -> None:
     """Write everything a resume needs: weights, optimiser, GradScaler, RNG states, sampler positions, curve,
     and the training time and attempt so far.
@@ -51,7 +45,8 @@ def save_state(path: Path, key: str, run: _Run, ranks: list[dict[str, Any]] | No
         "window": run.window,  # the losses the next curve row averages: a resumed curve equals an uninterrupted one
         "seconds": run.seconds(),
         "attempt": run.attempt,
-        "trained_as": trained_as(run),
+        # the device type: with `amp` (in the run key) it decides the precision that the checkpoint records
+        "device_type": run.device.type,
     }
     with atomic_path(path) as tmp:
         torch.save(state, tmp)
@@ -70,9 +65,9 @@ def load_state(path: Path, key: str, run: _Run) -> bool:
         print(f"ignoring training state {path}: it belongs to another configuration, inputs or training code; "
               "starting over")
         return False
-    if state.get("trained_as", trained_as(run)) != trained_as(run):  # states saved before it was kept: as now
-        print(f"ignoring training state {path}: it was trained in {state['trained_as']}, this run trains in "
-              f"{trained_as(run)}, and a checkpoint records one precision and device; starting over")
+    if state["device_type"] != run.device.type:
+        print(f"ignoring training state {path}: it was trained on {state['device_type']}, this run trains on "
+              f"{run.device.type}, and a checkpoint records one device and precision; starting over")
         return False
     run.model.load_state_dict(state["model"])
     run.optimizer.load_state_dict(state["optimizer"])

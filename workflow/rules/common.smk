@@ -4,7 +4,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from g2a.config import dataset_spec, default_datasets
+from g2a.config import dataset_spec, default_datasets, most_stages
 from g2a.workflow import (
     MAIN_CHAIN,
     Baselines,
@@ -46,7 +46,7 @@ def check_config_before_jobs():
 
 check_config_before_jobs()
 RESULTS = Path(config.get("results", "results"))
-MAX_STAGES = max(len(d["heights"]) for d in config["datasets"].values())
+MAX_STAGES = most_stages(config)
 # `snakemake` with no target runs the main chain of these data sets (default: synth, else every data set)
 DEFAULT_TARGETS = [(name, len(config["datasets"][name]["heights"])) for name in default_datasets(config)]
 
@@ -62,14 +62,15 @@ def expand_stage_overrides():
     settings = workflow.resource_settings
     # Snakemake 9 (pinned) looks a rule's overrides up by its exact name in these parsed forms of the options;
     # a rule's own resources go over its pattern's key by key, its own threads replace the pattern's
-    merges = {"_parsed_overwrite_threads": None,
-              "_parsed_overwrite_resources": lambda pattern, own: Resources({**pattern, **own})}
-    for attribute, option in (("_parsed_overwrite_threads", "set-threads"), ("_parsed_overwrite_resources", "set-resources")):
+    for attribute, option, merge in (
+        ("_parsed_overwrite_threads", "set-threads", None),
+        ("_parsed_overwrite_resources", "set-resources", lambda pattern, own: Resources({**pattern, **own})),
+    ):
         if not hasattr(settings, attribute):
             raise WorkflowError(f"this Snakemake has no {attribute}: g2a's {option} patterns need the pinned Snakemake "
                                 "(environment.lock). Fix: `make env`, or name each stage's rule in the profile")
         try:
-            expanded = expand_stage_patterns(getattr(settings, attribute), MAX_STAGES, option, merges[attribute])
+            expanded = expand_stage_patterns(getattr(settings, attribute), MAX_STAGES, option, merge)
         except ConfigError as error:
             raise WorkflowError(str(error)) from None
         setattr(settings, attribute, expanded)
