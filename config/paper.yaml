@@ -28,3 +28,6 @@ eval: {batch_size: 16}
 paper:
   seeds: [0, 1, 2]
   adaptability_stages: [2, 3, 4, 5, 6, 7, 8, 9, 10]   # every maximum height, as the paper's Fig. 8
+  # Fig. 10's ablations; not config.yaml's scratch and scratch_no_nearest_neighbour, which with init: scratch
+  # above are Ours and no_nearest_neighbour again (two more chains of 75,000 iterations a stage)
+  ablations: [interval_2, interval_3, no_mixview, no_nearest_neighbour, mixview_public]

@@ -21,7 +21,8 @@ from g2a.io import atomic_path, sha256_file
 
 # the files kept as they are, relative to results/<dataset>/ (glob patterns)
 KEPT = ("**/eval_*.csv", "**/*.curve.csv", "**/pseudolabel_quality.csv", "benchmarks/**/*.tsv",
-        "report/*.md", "report/*.csv", "report/*.png", "paper/*.md", "paper/*.csv", "paper/*.png")
+        "report/*.md", "report/*.csv", "report/*.png", "paper/*.md", "paper/*.csv", "paper/*.png",
+        "inspect/summary.json")  # its class shares: the per-class table's (g2a paper per-class --shares)
 PROVENANCE_SUFFIX = ".provenance.json"
 
 

@@ -8,7 +8,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from g2a.errors import ConfigError
+from g2a.errors import ConfigError, G2AError
 
 if TYPE_CHECKING:
     import torch
@@ -355,7 +355,9 @@ def run_plot(args: argparse.Namespace) -> int:
 
     evals = {}
     for text in args.eval:
-        name, _, path = text.partition("=")
+        name, sep, path = text.partition("=")
+        if not sep or not name or not path:
+            raise G2AError(f"--eval {text!r} is not NAME=CSV", fix="name each eval CSV: --eval Ground-only=CSV")
         evals[name] = Path(path)
     table = summary_table(evals)
     write_table(Path(args.table), table)

@@ -14,6 +14,7 @@ from g2a.data.palette import colorize
 from g2a.data.store import read_frame_store
 from g2a.errors import DataError
 from g2a.io import atomic_path
+from g2a.metrics import sample_std
 from g2a.paper import Row, Runs, read_scores
 
 if TYPE_CHECKING:  # torch only where a figure runs a model: the plots' jobs start without it
@@ -38,14 +39,14 @@ def _save(figure: Any, out: Path) -> Path:
 
 
 def plot_runs_vs_height(runs: Sequence[Runs], out: Path, title: str = "") -> Path:
-    """One line per method: mean mIoU over seeds at each flight height, shaded by the seeds' std."""
+    """One line per method: mean mIoU over seeds at each flight height, shaded by the seeds' (sample) std."""
     plt = _pyplot()
     figure, axis = plt.subplots(figsize=(6.5, 4.2), dpi=120)
     for run in runs:
         s = read_scores(run.csvs)
         heights = np.array([s.heights[k] for k in s.flight])
         values = s.miou[:, s.flight]
-        mean, std = values.mean(axis=0), values.std(axis=0)
+        mean, std = values.mean(axis=0), sample_std(values, axis=0)
         (line,) = axis.plot(heights, mean, marker="o", label=run.name + (f" ({len(run.csvs)} seeds)"
                                                                          if len(run.csvs) > 1 else ""))
         if len(run.csvs) > 1:

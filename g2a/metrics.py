@@ -157,13 +157,20 @@ def rai(acc: float, baseline: float) -> float:
     return float((acc - baseline) / baseline)
 
 
-def mean_std_over_heights(values: Sequence[float] | np.ndarray) -> tuple[float, float]:
-    """Mean and standard deviation of per-height scores (the paper's "mean" and "std" columns).
+def sample_std(values: Sequence[float] | np.ndarray, axis: int | None = None) -> np.ndarray | float:
+    """Sample standard deviation (ddof=1), NaN for fewer than two values: the paper's "std" (Table 3's
+    Ground-only heights 0.672 ... 0.365 give its 0.105, Ours' its 0.047; the population std gives 0.099, 0.044)."""
+    array = np.asarray(values, dtype=np.float64)
+    count = array.size if axis is None else array.shape[axis]
+    if count < 2:
+        return np.full(np.delete(array.shape, axis), np.nan) if axis is not None else float("nan")
+    std = array.std(axis=axis, ddof=1)
+    return float(std) if axis is None else std
 
-    The paper does not say which standard deviation it reports; g2a uses the population std
-    (numpy's default, ddof=0), i.e. the heights are treated as the whole population, not a sample.
-    """
+
+def mean_std_over_heights(values: Sequence[float] | np.ndarray) -> tuple[float, float]:
+    """Mean and sample standard deviation (`sample_std`) of per-height scores: the paper's "mean" and "std"."""
     array = np.asarray(values, dtype=np.float64)
     if array.size == 0:
         raise ValueError("mean_std_over_heights needs at least one value")
-    return float(array.mean()), float(array.std(ddof=0))
+    return float(array.mean()), float(sample_std(array))

@@ -3,7 +3,8 @@ height, progression, ablations and per-class IoU; each a list of rows, written a
 
 RAI is the paper's (Appendix): (Acc1 - Acc2) / Acc2 against Ground-only. As in the paper's text ("a mean of
 0.599 ... 20.8 % improvement from Ground-only of 0.496"), the mean RAI compares the means over heights.
-With several seeds, each number is the mean over seeds and `*_seed_std` is its spread (population std).
+With several seeds, each number is the mean over seeds and `*_seed_std` is its spread. Every std, over heights
+or seeds, is the sample std (`g2a.metrics.sample_std`), as the paper's Table 3 gives it.
 """
 
 from __future__ import annotations
@@ -12,11 +13,12 @@ import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from g2a.errors import ConfigError, DataError
-from g2a.metrics import rai
+from g2a.metrics import rai, sample_std
 from g2a.report import read_eval_csv
 
 Row = dict[str, object]
@@ -61,6 +63,9 @@ def read_scores(csvs: Sequence[Path]) -> Scores:
     per_seed = []
     for path in csvs:
         rows = read_eval_csv(path)
+        if empty := [r["sequence"] for r in rows if not r["miou"]]:
+            raise DataError(f"no mIoU for {', '.join(empty)}: not one of its frames has a labelled pixel", path=path,
+                            fix="check that list's labels (g2a inspect), or give that height another eval list")
         per_seed.append({r["sequence"]: (float(r["height"] or "nan"), float(r["miou"])) for r in rows})
     first = per_seed[0]
     for path, other in zip(csvs[1:], per_seed[1:], strict=True):
@@ -111,8 +116,8 @@ def main_table_of(scores: Mapping[str, Scores], reference: str = "Ground-only") 
                                                                                       strict=True)})
         means = s.mean_over(s.flight)
         row["mean"] = float(means.mean())
-        row["mean_seed_std"] = float(means.std())
-        row["std_over_heights"] = float(per_height.std())
+        row["mean_seed_std"] = float(sample_std(means))
+        row["std_over_heights"] = float(sample_std(per_height))
         row["rai_mean"] = float(_safe_rai(per_height.mean(), ref_flight.mean()))
         row["rai_top"] = float(_safe_rai(per_height[-1], ref_flight[-1]))
         table.append(row)
@@ -132,7 +137,7 @@ def generalisation_table(runs: Sequence[Runs], reference: str = "Ground-only") -
     for name, s in scores.items():
         test = s.mean_over(s.test)
         table.append({"method": name, "seeds": len(test), "test_miou": float(test.mean()),
-                      "test_seed_std": float(test.std()), "rai": float(_safe_rai(test.mean(), ref_test))})
+                      "test_seed_std": float(sample_std(test)), "rai": float(_safe_rai(test.mean(), ref_test))})
     return table
 
 
@@ -184,7 +189,8 @@ def ablation_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list
     for name, s in scores.items():
         means = s.mean_over(s.flight)
         mean = means.mean()
-        row: Row = {"variant": name, "seeds": s.miou.shape[0], "mean": float(mean), "mean_seed_std": float(means.std())}
+        row: Row = {"variant": name, "seeds": s.miou.shape[0], "mean": float(mean),
+                    "mean_seed_std": float(sample_std(means))}
         if s.test:
             row["test"] = float(s.mean_over(s.test).mean())
         row["rai_mean"] = float(_safe_rai(mean, ref_mean))  # of the unrounded means: the reference's is 0
@@ -192,19 +198,48 @@ def ablation_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list
     return table
 
 
-def per_class_table(evals: Mapping[str, Path], class_shares: Mapping[str, float]) -> list[Row]:
-    """Paper Tables 8/9: IoU of each class, averaged over the flight heights, with its pixel share."""
+def per_class_table(evals: Mapping[str, Path], summary: Mapping[str, Any]) -> list[Row]:
+    """Paper Tables 8/9: IoU of each class with its pixel share, on the test sequence where the eval CSVs have
+    one (Table 8: "on the AirSim-Drone test set"; its row is one confusion matrix over the split), else averaged
+    over the flight heights (Table 9: AIRs-Street's UAV02 to UAV09). The shares are of the same split's labelled
+    pixels, from `g2a inspect --json`'s `summary`."""
     means: dict[str, dict[str, float]] = {}
+    split = ""
     for name, path in evals.items():
-        rows = [r for r in read_eval_csv(path) if r["height"] and not math.isnan(float(r["height"]))]
+        rows = read_eval_csv(path)
+        test = [r for r in rows if not r["height"] or math.isnan(float(r["height"]))]
+        rows = test or [r for r in rows if r["height"] and not math.isnan(float(r["height"]))]
+        sequences = sorted(r["sequence"] for r in rows)
+        if split and sequences != split:
+            raise DataError(f"covers {sequences}, but the first eval CSV {next(iter(evals.values()))} covers {split}",
+                            path=path, fix="evaluate both models on the same sequences (the same config)")
+        split = sequences
         classes = [key.removeprefix("iou_") for key in rows[0] if key.startswith("iou_")]
         means[name] = {c: float(np.nanmean([float(r[f"iou_{c}"] or "nan") for r in rows])) for c in classes}
+    shares = split_shares(summary, split, tested=bool(test))
     names = list(means)
     table = []
     for c in means[names[0]]:
-        row: Row = {"class": c, "share": float(class_shares.get(c, float("nan")))}
+        row: Row = {"class": c, "share": float(shares.get(c, float("nan")))}
         row.update({n: float(means[n][c]) for n in names})
         if len(names) == 2:
             row["rai"] = float(_safe_rai(means[names[1]][c], means[names[0]][c]))
         table.append(row)
     return table
+
+
+def split_shares(summary: Mapping[str, Any], sequences: Sequence[str], tested: bool) -> dict[str, float]:
+    """Each class's share of the labelled pixels of `sequences` (the test list, or flight heights pooled by
+    their pixel counts), from a `g2a inspect --json` summary."""
+    if tested:
+        entries = [summary.get("test") or {}]
+    else:
+        entries = [h for h in summary.get("heights") or [] if h.get("sequence") in set(sequences)]
+    if not entries or not all("class_shares" in e for e in entries) or \
+            (not tested and {e["sequence"] for e in entries} != set(sequences)):
+        raise ConfigError(f"the data summary has no class shares of {', '.join(sequences)}",
+                          fix="give the summary JSON that `g2a inspect --json` writes for this data set's config")
+    pixels = np.array([float(e.get("labelled_pixels", 1)) for e in entries])
+    weights = pixels / pixels.sum() if pixels.sum() > 0 else np.full(len(entries), 1 / len(entries))
+    return {c: float(sum(w * e["class_shares"][c] for w, e in zip(weights, entries, strict=True)))
+            for c in entries[0]["class_shares"]}

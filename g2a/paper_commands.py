@@ -8,7 +8,7 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 
-from g2a.errors import G2AError
+from g2a.errors import ConfigError, G2AError
 
 AddConfig = Callable[[argparse.ArgumentParser], None]
 KINDS = ("main", "generalisation", "adaptability", "progression", "ablations", "per-class", "claims", "qualitative",
@@ -190,12 +190,11 @@ def _per_class(args: argparse.Namespace):
     except (OSError, json.JSONDecodeError) as error:
         raise G2AError(f"not a readable JSON summary ({error})", path=args.shares,
                        fix="give results/<dataset>/inspect/summary.json (g2a inspect --json)") from None
-    shares = (summary.get("overall") or {}).get("class_shares")  # `g2a inspect --json`: over every height
-    if not shares:
-        raise G2AError("no overall.class_shares in the summary", path=args.shares,
-                       fix="give the summary JSON that `g2a inspect --json` writes")
     evals = {name: Path(p) for name, p in _pairs(args.eval, "--eval")}
-    return per_class_table(evals, shares), None
+    try:
+        return per_class_table(evals, summary), None
+    except ConfigError as error:
+        raise G2AError(error.message, path=args.shares, fix=error.fix) from None
 
 
 def _claims(args: argparse.Namespace):

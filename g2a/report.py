@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 
 from g2a.errors import DataError
@@ -50,10 +51,17 @@ def write_table(path: Path, table: list[dict[str, object]]) -> None:
 
 
 def markdown_table(table: list[dict[str, object]]) -> str:
-    """The summary table as Markdown (for the README and the report)."""
+    """The summary table as Markdown (for the README and the report); a float to 3 decimals, NaN as "–" (a
+    seeds' spread of one seed, the RAI of a class Ground-only never finds)."""
     columns = list(table[0])
     lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     for row in table:
-        cells = [f"{v:.3f}" if isinstance(v, float) else str(v) for v in (row.get(c, "") for c in columns)]
+        cells = [_cell(v) for v in (row.get(c, "") for c in columns)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _cell(value: object) -> str:
+    if isinstance(value, float):
+        return "–" if math.isnan(value) else f"{value:.3f}"
+    return str(value)

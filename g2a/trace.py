@@ -109,7 +109,10 @@ def trace(path: Path, indent: int = 0, seen: set[Path] | None = None, verify: bo
         if now != recorded:
             lines.append(f"{pad}  {source}  [CHANGED since: recorded {recorded[:12]}, now {now[:12]}]")
             continue
-        lines.extend(trace(source, indent + 1, seen, verify))
+        try:
+            lines.extend(trace(source, indent + 1, seen, verify))
+        except G2AError:  # an input g2a did not write (a local weights file): a leaf, its recorded bytes unchanged
+            lines.append(f"{pad}  {source}  [not a g2a output; unchanged, sha256 {now[:12]}]")
     if record.kind == "frame_store":
         lines.append(f"{pad}  raw data: {record.details.get('source_root')}/{record.details.get('source_csv')} "
                      f"(sha256 of list and files {str(record.details.get('source_sha256'))[:12]})")

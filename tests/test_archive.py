@@ -33,6 +33,8 @@ def fake_results(root: Path, seed: int = 0) -> Path:
     write(synth / f"ablations/no_nearest_neighbour/{replica}eval_N10.csv", "height,miou\n2,0.4\n")
     write(synth / f"benchmarks/{replica}train_1.tsv", "s\th:m:s\n12.5\t0:00:12\n")
     write(synth / "report/miou_table.md", "| method |\n")
+    write(synth / "inspect/summary.json", "{}\n")
+    write(synth / "inspect/montage.png", "the montage is not kept\n")
     write(synth / f"logs/{replica}eval_N1.csv", "a log that happens to match a kept name\n")
     write(synth / f"{chain}N1.curve.csv", "iteration,loss\n")
     write(synth / f"{chain}shards/X2_by_N1.h5", "label shards are not kept\n")
@@ -54,11 +56,12 @@ def test_archive_keeps_scores_times_tables_and_checkpoint_provenance(tmp_path: P
         "results/synth/ablations/no_nearest_neighbour/eval_N10.csv",
         "results/synth/benchmarks/train_1.tsv",
         "results/synth/eval_N1.csv",
+        "results/synth/inspect/summary.json",
         "results/synth/ours/N1.curve.csv",
         "results/synth/ours/N1.pt.provenance.json",
         "results/synth/report/miou_table.md",
     ]
-    assert len(summary.copied) == 6 and not summary.unchanged
+    assert len(summary.copied) == 7 and not summary.unchanged
     kept = tmp_path / "archive/results/synth/eval_N1.csv"
     assert kept.read_bytes() == (results / "synth/eval_N1.csv").read_bytes()
     record = json.loads((tmp_path / "archive/results/synth/ours/N1.pt.provenance.json").read_text())
@@ -71,7 +74,7 @@ def test_archive_keeps_scores_times_tables_and_checkpoint_provenance(tmp_path: P
 def test_a_results_folder_below_a_folder_named_logs_is_archived(tmp_path: Path) -> None:
     """Only the jobs' own logs/ folder is left out, not a path that happens to pass through one."""
     results = fake_results(tmp_path / "logs" / "run")
-    assert len(archive_results(results, tmp_path / "archive").copied) == 6
+    assert len(archive_results(results, tmp_path / "archive").copied) == 7
     assert "results/synth/logs/eval_N1.csv" not in listing(tmp_path / "archive")
 
 
@@ -84,9 +87,10 @@ def test_archive_merges_runs_and_skips_what_it_holds(tmp_path: Path) -> None:
         "results/synth/seeds/1/eval_N1.csv", "results/synth/ablations/no_nearest_neighbour/seeds/1/eval_N10.csv",
         "results/synth/benchmarks/seeds/1/train_1.tsv", "results/synth/seeds/1/N1.pt.provenance.json",
         "results/synth/seeds/1/N1.curve.csv"}
-    assert {str(p) for p in second.unchanged} == {"results/synth/report/miou_table.md"}
+    assert {str(p) for p in second.unchanged} == {"results/synth/report/miou_table.md",
+                                                  "results/synth/inspect/summary.json"}
     again = archive_results(tmp_path / "seed1" / "results", archive)
-    assert not again.copied and len(again.unchanged) == 6
+    assert not again.copied and len(again.unchanged) == 7
 
 
 def test_archive_refuses_to_change_a_file_and_writes_nothing(tmp_path: Path) -> None:
@@ -105,7 +109,7 @@ def test_archive_refuses_to_change_a_file_and_writes_nothing(tmp_path: Path) -> 
 def test_archive_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     results = fake_results(tmp_path / "run")
     assert main(["archive", "--results", str(results), "--to", str(tmp_path / "kept")]) == 0
-    assert json.loads(capsys.readouterr().out)["copied"] == 6
+    assert json.loads(capsys.readouterr().out)["copied"] == 7
     assert main(["archive", "--results", str(tmp_path / "nothing"), "--to", str(tmp_path / "kept")]) == 2
     assert "nothing: results folder not found" in capsys.readouterr().err
 

@@ -26,6 +26,22 @@ def test_overlay_validates(overlay: str) -> None:
     assert merged(overlay)["datasets"]["synth"]["heights"]
 
 
+def test_paper_settings_train_no_ablation_twice() -> None:
+    """Under paper.yaml (every stage from scratch) no ablation of the paper target is the method again or
+    another ablation again: each changes a setting and no two change the same ones to the same values."""
+    config = merged("paper.yaml")
+    train = config["train"]
+
+    def changes(name: str) -> tuple:
+        entry = config["ablations"][name] or {}
+        own = {k: v for k, v in (entry.get("train") or {}).items() if train.get(k) != v}
+        rest = {k: v for k, v in entry.items() if k != "train" and v != {"nearest_neighbour": True, "interval": 1}[k]}
+        return tuple(sorted({**own, **rest}.items()))
+
+    rows = [changes(name) for name in config["paper"]["ablations"]]
+    assert all(rows) and len(set(rows)) == len(rows), dict(zip(config["paper"]["ablations"], rows, strict=True))
+
+
 def test_one_seed_runs_every_method_once_and_keeps_the_rest_of_paper() -> None:
     base = yaml.safe_load((CONFIG / "config.yaml").read_text())["paper"]
     paper = merged("one_seed.yaml")["paper"]

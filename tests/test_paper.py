@@ -55,8 +55,9 @@ def test_main_table_is_the_mean_over_seeds_with_the_papers_rai(tmp_path: Path) -
     assert row["seeds"] == 2
     assert row["uav02 (2 m)"] == pytest.approx(0.55) and row["uav03 (3 m)"] == pytest.approx(0.65)
     assert row["mean"] == pytest.approx(0.6)
-    assert row["mean_seed_std"] == pytest.approx(0.05)  # seed means 0.55 and 0.65
-    assert row["std_over_heights"] == pytest.approx(0.05)
+    assert row["mean_seed_std"] == pytest.approx(0.05 * 2**0.5)  # seed means 0.55, 0.65: the sample std
+    assert row["std_over_heights"] == pytest.approx(0.05 * 2**0.5)  # height means 0.55, 0.65
+    assert math.isnan(table[0]["mean_seed_std"])  # one seed has no spread
     # RAI of the means (the paper's Appendix and its "0.599 vs 0.496 -> 20.8 %"), not the mean of RAIs
     assert row["rai_mean"] == pytest.approx(0.6 / 0.45 - 1, abs=1e-4)
     assert row["rai_top"] == pytest.approx(0.65 / 0.4 - 1, abs=1e-4)
@@ -127,22 +128,49 @@ def test_progression_and_ablations(tmp_path: Path) -> None:
     assert table[1]["mean"] == pytest.approx(0.5)
     ablations = ablation_table([Runs("Ground-only", (n1,)), Runs("no_mixview", (n2,))])
     assert ablations[1]["mean"] == pytest.approx(0.5) and ablations[1]["rai_mean"] == pytest.approx(0.25)
-    assert ablations[1]["mean_seed_std"] == 0.0
+    assert math.isnan(ablations[1]["mean_seed_std"])  # one seed
+    assert "| no_mixview | 1 | 0.500 | – |" in markdown_table(ablations)
     seeds = ablation_table([Runs("Ground-only", (n1,)), Runs("no_mixview", (n1, n2))])[1]
     assert seeds["seeds"] == 2 and seeds["mean"] == pytest.approx(0.45)
-    assert seeds["mean_seed_std"] == pytest.approx(0.05)  # the seeds' means over heights: 0.4 and 0.5
+    assert seeds["mean_seed_std"] == pytest.approx(0.05 * 2**0.5)  # the seeds' means over heights: 0.4 and 0.5
 
 
-def test_per_class_iou_is_averaged_over_flight_heights_skipping_empty_classes(tmp_path: Path) -> None:
+def summary(heights: dict[str, tuple[float, dict[str, float]]], test: dict[str, float] | None = None) -> dict:
+    """A `g2a inspect --json` summary's class shares: sequence -> (labelled pixels, shares), and the test's."""
+    return {"heights": [{"sequence": s, "labelled_pixels": n, "class_shares": shares}
+                        for s, (n, shares) in heights.items()],
+            "test": None if test is None else {"labelled_pixels": 10, "class_shares": test}}
+
+
+def test_per_class_iou_is_the_test_sequences_with_its_shares(tmp_path: Path) -> None:
+    """Table 8 is "on the AirSim-Drone test set": the test row (one confusion matrix) and the test list's shares."""
     go = write_eval(tmp_path / "go.csv", {2: 0.5, 3: 0.5}, test=0.1,
-                    iou={"Road": [0.8, 0.6, 0.0], "Car": [0.2, float("nan"), 0.0]})
+                    iou={"Road": [0.8, 0.6, 0.4], "Car": [0.2, float("nan"), 0.1]})
     ours = write_eval(tmp_path / "ours.csv", {2: 0.5, 3: 0.5}, test=0.1,
-                      iou={"Road": [0.9, 0.9, 0.0], "Car": [0.3, 0.5, 0.0]})
-    table = per_class_table({"Ground-only": go, "Ours": ours}, {"Road": 0.7, "Car": 0.3})
-    road, car = table
-    assert road["share"] == 0.7 and road["Ground-only"] == pytest.approx(0.7) and road["Ours"] == pytest.approx(0.9)
-    assert car["Ground-only"] == pytest.approx(0.2)  # NaN (no pixels) is left out; the test row too
-    assert car["rai"] == pytest.approx(1.0)
+                      iou={"Road": [0.9, 0.9, 0.5], "Car": [0.3, 0.5, 0.3]})
+    shares = summary({"uav02": (1, {"Road": 0.5, "Car": 0.5}), "uav03": (1, {"Road": 0.5, "Car": 0.5})},
+                     test={"Road": 0.9, "Car": 0.1})
+    road, car = per_class_table({"Ground-only": go, "Ours": ours}, shares)
+    assert road["share"] == pytest.approx(0.9) and road["Ground-only"] == pytest.approx(0.4)
+    assert road["Ours"] == pytest.approx(0.5) and car["rai"] == pytest.approx(2.0)
+
+
+def test_per_class_iou_without_a_test_sequence_is_averaged_over_flight_heights(tmp_path: Path) -> None:
+    """Table 9 (AIRs-Street, UAV02 to UAV09): each height's IoU averaged, a class a height lacks (NaN) left out;
+    the shares pooled over those heights' labelled pixels."""
+    go = write_eval(tmp_path / "go.csv", {2: 0.5, 3: 0.5}, iou={"Road": [0.8, 0.6], "Car": [0.2, float("nan")]})
+    ours = write_eval(tmp_path / "ours.csv", {2: 0.5, 3: 0.5}, iou={"Road": [0.9, 0.9], "Car": [0.3, 0.5]})
+    shares = summary({"car00": (100, {"Road": 0.0, "Car": 1.0}), "uav02": (3, {"Road": 1.0, "Car": 0.0}),
+                      "uav03": (1, {"Road": 0.6, "Car": 0.4})})
+    road, car = per_class_table({"Ground-only": go, "Ours": ours}, shares)
+    assert road["share"] == pytest.approx(0.9) and car["share"] == pytest.approx(0.1)  # the ground left out
+    assert road["Ground-only"] == pytest.approx(0.7) and road["Ours"] == pytest.approx(0.9)
+    assert car["Ground-only"] == pytest.approx(0.2) and car["rai"] == pytest.approx(1.0)
+    with pytest.raises(ConfigError, match="no class shares of uav02, uav03"):
+        per_class_table({"Ground-only": go}, summary({"uav02": (3, {"Road": 1.0, "Car": 0.0})}))
+    other = write_eval(tmp_path / "other.csv", {2: 0.5, 4: 0.5})
+    with pytest.raises(DataError, match="the same sequences"):
+        per_class_table({"Ground-only": go, "Ours": other}, shares)
 
 
 def test_cli_writes_csv_markdown_and_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -313,9 +341,9 @@ def test_qualitative_defaults_to_lowest_middle_and_top_height(plan: PaperPlan) -
 
 @pytest.mark.parametrize(("summary", "message"), [
     ("{not json", "not a readable JSON summary"),
-    (json.dumps({"class_shares": {"Road": 1.0}}), "no overall.class_shares"),  # not `g2a inspect --json`'s layout
+    (json.dumps({"class_shares": {"Road": 1.0}}), "no class shares of uav02"),  # not `g2a inspect --json`'s layout
 ])
-def test_per_class_refuses_a_summary_without_overall_shares(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+def test_per_class_refuses_a_summary_without_the_splits_shares(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                                             summary: str, message: str) -> None:
     from g2a.cli import main
 
@@ -337,7 +365,7 @@ def test_ablation_rai_compares_unrounded_means(tmp_path: Path) -> None:
     table = ablation_table([Runs("Ground-only", (n1,)), Runs("no_mixview", (n2,))])
     assert table[0]["mean"] == pytest.approx(0.123457) and table[0]["rai_mean"] == 0.0
     assert table[1]["rai_mean"] == pytest.approx(0.2 / 0.123457 - 1)
-    assert markdown_table(table).splitlines()[2] == "| Ground-only | 1 | 0.123 | 0.000 | 0.200 | 0.000 |"
+    assert markdown_table(table).splitlines()[2] == "| Ground-only | 1 | 0.123 | – | 0.200 | 0.000 |"
 
 
 def test_tables_round_once_in_markdown_and_to_six_decimals_in_csv(tmp_path: Path) -> None:
@@ -346,7 +374,7 @@ def test_tables_round_once_in_markdown_and_to_six_decimals_in_csv(tmp_path: Path
     table = ablation_table([Runs("Ground-only", (n1,))])
     assert markdown_table(table).splitlines()[2].startswith("| Ground-only | 1 | 0.394 |")
     write_table(tmp_path / "table.csv", table)
-    assert (tmp_path / "table.csv").read_text().splitlines()[1].startswith("Ground-only,1,0.394466,0.0,")
+    assert (tmp_path / "table.csv").read_text().splitlines()[1].startswith("Ground-only,1,0.394466,nan,")
 
 
 def test_plot_writes_the_summary_and_the_height_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
@@ -364,6 +392,18 @@ def test_plot_writes_the_summary_and_the_height_plot(tmp_path: Path, capsys: pyt
         out["md"].read_text()
     with Image.open(out["png"]) as image:
         assert image.format == "PNG" and min(image.size) > 100
+    capsys.readouterr()
+    assert main(["plot", "--eval", str(go), "--plot", str(out["png"]), "--table", str(out["csv"])]) == 2
+    assert "is not NAME=CSV" in capsys.readouterr().err
+
+
+def test_a_sequence_without_an_miou_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """An eval list whose labels are all ignored has no mIoU (an empty cell): the CSV and sequence are named."""
+    go = write_eval(tmp_path / "go.csv", {2: 0.5, 3: 0.4})
+    go.write_text(go.read_text().replace("uav03,3.0,4,0.400000", "uav03,3.0,4,"))
+    with pytest.raises(DataError, match="no mIoU for uav03") as error:
+        main_table([Runs("Ground-only", (go,))])
+    assert str(go) in str(error.value)
 
 
 def test_an_option_the_kind_does_not_read_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

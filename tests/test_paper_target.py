@@ -5,6 +5,7 @@ with two seeds plans each seed's own runs. The numbers of tiny runs mean nothing
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 
 import pytest
@@ -69,7 +70,7 @@ def test_main_table_has_a_row_per_method(paper: Path) -> None:
     heights = [k for k in rows[0] if k.startswith("uav")]
     assert heights == ["uav02 (2 m)", "uav03 (3 m)", "uav04 (4 m)"]
     for row in rows:
-        assert 0.0 <= float(row["mean"]) <= 1.0 and float(row["mean_seed_std"]) >= 0.0
+        assert 0.0 <= float(row["mean"]) <= 1.0 and math.isnan(float(row["mean_seed_std"]))  # one seed: no spread
     assert float(rows[0]["rai_mean"]) == 0.0
     generalisation = read_csv(paper / PAPER / "generalisation.csv")
     assert [r["method"] for r in generalisation] == [r["method"] for r in rows]

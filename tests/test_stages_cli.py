@@ -270,6 +270,11 @@ def test_a_weights_file_is_an_input_of_the_checkpoint(tmp_path: Path) -> None:
          "--labelled", str(frames / "car00.h5"), "--out", str(n1))
     inputs = json.loads(load_checkpoint(n1)[1]["inputs_json"])
     assert inputs[str(weights)] == sha256_file(weights)
+    from g2a.trace import trace
+
+    lines = trace(n1)  # the weights file is a leaf of the trace, not a g2a output to read the provenance of
+    assert any(str(weights) in line and "not a g2a output; unchanged" in line for line in lines)
+    assert any(str(frames / "car00.h5") in line and "frame_store" in line for line in lines)
 
 
 def test_a_warm_start_from_another_network_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
