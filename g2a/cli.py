@@ -30,6 +30,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `g2a` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    from g2a.provenance import freeze_code_identity
+
+    freeze_code_identity()  # what a job's outputs record is the code it started with
     try:
         status = args.func(args)
     except G2AError as error:

@@ -295,6 +295,7 @@ def _eval_target(text: str) -> Any:
 
 def run_eval(args: argparse.Namespace) -> int:
     from g2a.config import load_config
+    from g2a.device import resolve_precision
     from g2a.evaluate import evaluate, write_eval_csv
 
     config = load_config(args.config)
@@ -302,9 +303,10 @@ def run_eval(args: argparse.Namespace) -> int:
     targets = [_eval_target(text) for text in args.target]
     checkpoint = Path(args.checkpoint)
     options = config.get("eval", {})
+    precision = resolve_precision(options.get("amp"), device, key="eval.amp")
     rows = evaluate(checkpoint, targets, device=device, batch_size=options.get("batch_size", 32),
-                    amp=options.get("amp"), progress=not args.no_progress)
-    write_eval_csv(Path(args.out), rows, checkpoint, args.model_name or checkpoint.stem)
+                    precision=precision, progress=not args.no_progress)
+    write_eval_csv(Path(args.out), rows, checkpoint, args.model_name or checkpoint.stem, targets, precision)
     for row in rows:
         print(f"{row['sequence']:>10}  {row['height']:>5}  mIoU {row['miou']:.4f}")
     return 0
@@ -348,9 +350,10 @@ def register_plot(sub: argparse._SubParsersAction, add_config: AddConfig) -> Non
 
 
 def run_plot(args: argparse.Namespace) -> int:
-    from g2a.figures import plot_runs_vs_height
+    from g2a.figures import plot_runs_vs_height, stamp_png
     from g2a.io import atomic_path
     from g2a.paper import Runs
+    from g2a.provenance import table_provenance
     from g2a.report import markdown_table, summary_table, write_table
 
     evals = {}
@@ -360,8 +363,10 @@ def run_plot(args: argparse.Namespace) -> int:
             raise G2AError(f"--eval {text!r} is not NAME=CSV", fix="name each eval CSV: --eval Ground-only=CSV")
         evals[name] = Path(path)
     table = summary_table(evals)
-    write_table(Path(args.table), table)
-    plot_runs_vs_height([Runs(name, (path,)) for name, path in evals.items()], Path(args.plot))
+    provenance = table_provenance({"kind": "plot", "eval": args.eval}, list(evals.values()))
+    write_table(Path(args.table), table, provenance)
+    stamp_png(plot_runs_vs_height([Runs(name, (path,)) for name, path in evals.items()], Path(args.plot)),
+              provenance)
     text = markdown_table(table)
     if args.markdown:
         with atomic_path(args.markdown) as tmp:

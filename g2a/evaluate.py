@@ -17,7 +17,7 @@ from tqdm import tqdm
 
 from g2a.data.shard import check_shard_matches, read_label_shard
 from g2a.data.store import read_frame_store
-from g2a.device import resolve_precision
+from g2a.device import Precision
 from g2a.errors import DataError
 from g2a.inference import model_from_checkpoint, predict_batches
 from g2a.io import atomic_path, sha256_file
@@ -36,9 +36,9 @@ class EvalTarget:
 
 
 def evaluate(checkpoint: Path, targets: list[EvalTarget], *, device: torch.device, batch_size: int = 32,
-             amp: str | None = None, progress: bool = True) -> list[dict[str, Any]]:
-    """A row per target: height, frames, mIoU, pixel accuracy and IoU per class (`amp`: autocast on CUDA)."""
-    precision = resolve_precision(amp, device, key="eval.amp")
+             precision: Precision | None = None, progress: bool = True) -> list[dict[str, Any]]:
+    """A row per target: height, frames, mIoU, pixel accuracy and IoU per class (`precision`: default fp32)."""
+    precision = precision or Precision(None, device.type)
     model, provenance = model_from_checkpoint(checkpoint, device)
     classes = list(provenance["classes"])
     rows = []
@@ -69,10 +69,16 @@ def _scores(matrix: np.ndarray, classes: Sequence[str]) -> dict[str, float]:
     return scores
 
 
-def write_eval_csv(path: Path, rows: list[dict[str, Any]], checkpoint: Path, model_name: str) -> Path:
-    """Write the rows as CSV; a first `#` line records the provenance (read with comment='#')."""
-    attrs = provenance_attrs(kind="eval", config={"model": model_name},
-                             inputs={str(checkpoint): sha256_file(checkpoint)})
+def write_eval_csv(path: Path, rows: list[dict[str, Any]], checkpoint: Path, model_name: str,
+                   targets: Sequence[EvalTarget] = (), precision: Precision | None = None) -> Path:
+    """Write the rows as CSV; a first `#` line records the provenance (read with comment='#'): the checkpoint,
+    the frame stores evaluated on and the precision computed in."""
+    from g2a.trace import current_hash  # a store's content hash, as `g2a provenance` checks it
+
+    config = {"model": model_name, **({"precision": precision.label} if precision else {})}
+    inputs = {str(checkpoint): sha256_file(checkpoint),
+              **{str(target.store): current_hash(target.store) for target in targets}}
+    attrs = provenance_attrs(kind="eval", config=config, inputs=inputs)
     return _write_rows(path, [{"model": model_name, **row} for row in rows], attrs)
 
 

@@ -38,6 +38,23 @@ def _save(figure: Any, out: Path) -> Path:
     return out
 
 
+def stamp_png(path: Path, provenance: Mapping[str, str]) -> Path:
+    """Add the provenance to a written PNG as a text chunk (lossless; the pixels are unchanged)."""
+    import json
+
+    from PIL import Image, PngImagePlugin
+
+    from g2a.provenance import PNG_PROVENANCE_KEY
+
+    info = PngImagePlugin.PngInfo()
+    info.add_text(PNG_PROVENANCE_KEY, json.dumps(dict(provenance), sort_keys=True))
+    with Image.open(path) as image:
+        image.load()
+        with atomic_path(path) as tmp:
+            image.save(tmp, format="PNG", pnginfo=info)
+    return path
+
+
 def plot_runs_vs_height(runs: Sequence[Runs], out: Path, title: str = "") -> Path:
     """One line per method: mean mIoU over seeds at each flight height, shaded by the seeds' (sample) std."""
     plt = _pyplot()

@@ -105,18 +105,42 @@ def check_kind_options(args: argparse.Namespace, parser_defaults: dict[str, obje
                            f"each kind reads)")
 
 
+# the options whose values name files a kind reads: NAME=PATH (comma-separated paths for a run's seeds)
+_FILE_OPTIONS = ("run", "ablation", "curve", "stage", "eval", "model", "store", "section")
+
+
+def _provenance(args: argparse.Namespace) -> dict[str, str]:
+    """What the kind's table or figure records: the options it read and every file they name (the config too
+    where the kind reads it)."""
+    from g2a.provenance import table_provenance
+
+    options = sorted(KIND_OPTIONS[args.kind] - TABLE_OUTPUTS)
+    files: list[str] = []
+    for option in (o for o in _FILE_OPTIONS if o in options):
+        files += [path for _, value in _pairs(getattr(args, option), f"--{option}") for path in value.split(",")]
+    if "shares" in options and args.shares:
+        files.append(args.shares)
+    if args.kind == "qualitative" or (args.kind == "claims" and args.parts_from_config):
+        files.append(args.config)
+    return table_provenance({"kind": args.kind, **{o: getattr(args, o) for o in options}}, files)
+
+
 def run_paper(args: argparse.Namespace) -> int:
+    from g2a.figures import stamp_png
     from g2a.io import atomic_path
     from g2a.report import markdown_table, write_table
 
     check_kind_options(args, args.kind_option_defaults)
     if args.kind == "qualitative":
-        return _qualitative(args)
+        status = _qualitative(args)
+        stamp_png(Path(args.plot), _provenance(args))
+        return status
     if args.kind == "index":
         return _index(args)
     table, plot = _TABLES[args.kind](args)
+    provenance = _provenance(args)
     if args.csv:
-        write_table(Path(args.csv), table)
+        write_table(Path(args.csv), table, provenance)
     text = markdown_table(table)
     if args.markdown:
         with atomic_path(args.markdown) as tmp:
@@ -124,7 +148,7 @@ def run_paper(args: argparse.Namespace) -> int:
     if args.plot:
         if plot is None:
             raise G2AError(f"`g2a paper {args.kind}` makes no figure: leave out --plot")
-        plot(Path(args.plot))
+        stamp_png(plot(Path(args.plot)), provenance)
     print(text, end="")
     return 0
 

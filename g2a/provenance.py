@@ -6,6 +6,7 @@ import functools
 import hashlib
 import json
 import subprocess
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -13,6 +14,7 @@ from g2a import __version__
 from g2a.io import sha256_text
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
+PNG_PROVENANCE_KEY = "g2a provenance"  # the text chunk of a figure's PNG that holds its provenance
 
 
 @functools.cache
@@ -67,17 +69,47 @@ def source_hash(kind: str) -> str:
     return digest.hexdigest()[:16]
 
 
+# which sources decide an output kind (for its record; the rules' own params use `source_hash` directly)
+KIND_SOURCES = {"frame_store": "prepare", "label_shard": "pseudolabel", "checkpoint": "train", "eval": "eval",
+                "shard_quality": "shard_quality", "table": "tables"}
+
+
+@functools.cache
+def recorded_source_hash(kind: str) -> str:
+    """`source_hash(kind)` as first read in this process: an output written at a job's end records the code
+    that ran, not an edit made meanwhile (see `freeze_code_identity`)."""
+    return source_hash(kind)
+
+
+def freeze_code_identity() -> None:
+    """Read the commit and every kind's source hash now, at a command's start, for the records it writes."""
+    git_commit()
+    for kind in RULE_SOURCES:
+        recorded_source_hash(kind)
+
+
 def config_hash(config: Any) -> str:
     """A stable hash of a JSON-serialisable config fragment (key order does not matter)."""
     return sha256_text(json.dumps(config, sort_keys=True, default=str))
 
 
 def provenance_attrs(*, kind: str, config: Any, inputs: dict[str, str]) -> dict[str, str]:
-    """The attributes every g2a output records: kind, code version, config (and its hash), input hashes."""
+    """The attributes every g2a output records: kind, code version (and the hash of the sources deciding the
+    kind, which tells one uncommitted edit from another), config (and its hash), input hashes."""
     return {
         "g2a_kind": kind,
         "g2a_version": code_version(),
+        **({"code_sha256": recorded_source_hash(KIND_SOURCES[kind])} if kind in KIND_SOURCES else {}),
         "config_json": json.dumps(config, sort_keys=True, default=str),
         "config_sha256": config_hash(config),
         "inputs_json": json.dumps(inputs, sort_keys=True),
     }
+
+
+def table_provenance(config: Any, inputs: Sequence[str | Path]) -> dict[str, str]:
+    """What a table or figure records (kind "table"): the options it was made with and the files it read, each
+    by the hash `g2a provenance` checks (an HDF5 store's content hash, else the file's bytes)."""
+    from g2a.trace import current_hash
+
+    return provenance_attrs(kind="table", config=config,
+                            inputs={str(path): current_hash(Path(path)) or "missing" for path in inputs})

@@ -52,7 +52,7 @@ def pseudolabel(checkpoint: Path, store: Path, out: Path, *, height: float, devi
     bar.close()
     producer_sha, store_sha = sha256_file(checkpoint), str(frames.attrs["content_sha256"])
     inputs = {str(checkpoint): producer_sha, str(store): store_sha}
-    options = {"confidence": confidence, "scales": list(scales), "hflip": hflip}
+    options = {"confidence": confidence, "scales": list(scales), "hflip": hflip, "precision": precision.label}
     attrs = provenance_attrs(kind="label_shard", config=options, inputs=inputs)
     attrs.update({
         "producer_checkpoint_sha256": producer_sha,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import math
 from pathlib import Path
 
@@ -41,10 +42,13 @@ def summary_table(evals: dict[str, Path]) -> list[dict[str, object]]:
     return table
 
 
-def write_table(path: Path, table: list[dict[str, object]]) -> None:
-    """The table as CSV, floats to 6 decimals (the eval CSVs' own). Rows keep full precision until here and
-    `markdown_table`, so each rounds once: rounding to 4 first, then to 3, turned 0.39447 into 0.395."""
+def write_table(path: Path, table: list[dict[str, object]], provenance: dict[str, str] | None = None) -> None:
+    """The table as CSV, floats to 6 decimals (the eval CSVs' own), after a first `#` line recording the
+    `provenance` if given (read with comment='#'). Rows keep full precision until here and `markdown_table`,
+    so each rounds once: rounding to 4 first, then to 3, turned 0.39447 into 0.395."""
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as handle:
+        if provenance is not None:
+            handle.write(f"# g2a provenance: {json.dumps(provenance, sort_keys=True)}\n")
         writer = csv.DictWriter(handle, fieldnames=list(table[0]))
         writer.writeheader()
         writer.writerows({k: round(v, 6) if isinstance(v, float) else v for k, v in row.items()} for row in table)

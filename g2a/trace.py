@@ -54,11 +54,8 @@ def _read_record(path: Path) -> Record:
         details = {k: attrs.get(k) for k in ("height", "dataset") if k in attrs}
         return Record(path, str(attrs.get("g2a_kind")), str(attrs.get("g2a_version")),
                       str(attrs.get("config_sha256", "")), json.loads(attrs.get("inputs_json", "{}")), details)
-    if path.suffix == ".csv":
-        first = path.read_text().split("\n", 1)[0]
-        if not first.startswith("# g2a provenance: "):
-            raise G2AError("CSV has no g2a provenance line", path=path)
-        attrs = json.loads(first.removeprefix("# g2a provenance: "))
+    if path.suffix in (".csv", ".png"):
+        attrs = json.loads(_text_record(path))
         return Record(path, attrs["g2a_kind"], attrs["g2a_version"], attrs["config_sha256"],
                       json.loads(attrs["inputs_json"]))
     from g2a.models import load_checkpoint
@@ -67,6 +64,25 @@ def _read_record(path: Path) -> Record:
     details = {k: attrs.get(k) for k in ("stage", "dataset", "seed", "iterations", "trained_on") if k in attrs}
     return Record(path, "checkpoint", attrs["g2a_version"], attrs["config_sha256"],
                   json.loads(attrs["inputs_json"]), details)
+
+
+def _text_record(path: Path) -> str:
+    """The provenance JSON of a CSV (its first `#` line) or of a PNG (its text chunk)."""
+    if path.suffix == ".png":
+        from PIL import Image
+
+        from g2a.provenance import PNG_PROVENANCE_KEY
+
+        with Image.open(path) as image:
+            text = getattr(image, "text", {}).get(PNG_PROVENANCE_KEY)
+        if text is None:
+            raise G2AError("PNG has no g2a provenance", path=path,
+                           fix="redraw it with the g2a that made it (snakemake)")
+        return text
+    first = path.read_text().split("\n", 1)[0]
+    if not first.startswith("# g2a provenance: "):
+        raise G2AError("CSV has no g2a provenance line", path=path)
+    return first.removeprefix("# g2a provenance: ")
 
 
 def current_hash(path: Path, verify: bool = False) -> str | None:

@@ -16,7 +16,7 @@ from g2a.data.spec import DatasetSpec
 from g2a.data.store import read_frame_store, store_attrs
 from g2a.errors import DataError
 from g2a.io import sha256_arrays
-from g2a.provenance import code_version
+from g2a.provenance import code_version, source_hash
 
 
 def _fails(spec: DatasetSpec, name: str, out: Path) -> str:
@@ -43,7 +43,7 @@ def test_airsim_list(airsim_spec: DatasetSpec, airsim_root: Path, tmp_path: Path
     assert attrs["dataset"] == "fixture" and attrs["list"] == "car00" and attrs["source_csv"] == "car00.csv"
     assert attrs["source_root"] == str(airsim_root) and attrs["resolution"] == (12, 20)
     assert attrs["num_classes"] == 9 and attrs["ignore_index"] == 9 and attrs["labelled"] is True
-    assert attrs["g2a_version"] == code_version()
+    assert attrs["g2a_version"] == code_version() and attrs["code_sha256"] == source_hash("prepare")
     assert attrs["content_sha256"] == sha256_arrays([store.images, store.labels])
     assert set(np.unique(store.labels)) <= set(range(9)) | {9}
 

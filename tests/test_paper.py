@@ -191,6 +191,14 @@ def test_cli_writes_csv_markdown_and_plot(tmp_path: Path, capsys: pytest.Capture
     assert len(md) == 5 and "| Ours | 2 |" in md[3]
     assert (tmp_path / "t.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "Ours" in capsys.readouterr().out
+    from g2a.trace import trace
+
+    for made in (tmp_path / "t.csv", tmp_path / "t.png"):  # both record the eval CSVs they were made from
+        lines = trace(made)
+        assert lines[0].startswith(f"{made}  [table, g2a ") and "CHANGED" not in "\n".join(lines)
+        assert [line.strip().split("  ")[0] for line in lines[1:]] == sorted(map(str, (go, oracle, ours)))
+    oracle.write_text(oracle.read_text().replace("0.700000", "0.800000", 1))
+    assert any(str(oracle) in line and "CHANGED since" in line for line in trace(tmp_path / "t.csv"))
 
 
 # --- which files the paper target reads --------------------------------------------------------------
@@ -386,7 +394,8 @@ def test_plot_writes_the_summary_and_the_height_plot(tmp_path: Path, capsys: pyt
     out = {name: tmp_path / f"summary.{name}" for name in ("csv", "md", "png")}
     assert main(["plot", "--eval", f"Ground-only={go}", "--eval", f"Ours={ours}", "--plot", str(out["png"]),
                  "--table", str(out["csv"]), "--markdown", str(out["md"])]) == 0
-    header = out["csv"].read_text().splitlines()[0]
+    provenance, header = out["csv"].read_text().splitlines()[:2]
+    assert provenance.startswith("# g2a provenance: ") and str(go) in provenance
     assert header == "model,uav02,uav03,test,mean,std,rai_vs_Ground-only"
     assert out["md"].read_text() == capsys.readouterr().out and "| Ours | 0.500 | 0.600 | 0.900 | 0.550 |" in \
         out["md"].read_text()

@@ -19,7 +19,9 @@ pytestmark = pytest.mark.slow
 
 
 def read_csv(path: Path) -> list[dict[str, str]]:
+    """A table's rows; its first line is the `# g2a provenance` line, which every table must have."""
     with open(path, newline="") as handle:
+        assert handle.readline().startswith("# g2a provenance: "), path
         return list(csv.DictReader(handle))
 
 

@@ -79,6 +79,9 @@ def test_stage_chain_through_the_cli(tmp_path: Path, layout: str, capsys: pytest
     _run("eval", *common, "--checkpoint", str(n2), "--target", f"uav02:2:{eval_store}", "--out", str(out))
     lines = out.read_text().splitlines()
     assert lines[0].startswith("# g2a provenance: ")
+    recorded = json.loads(lines[0].removeprefix("# g2a provenance: "))
+    assert json.loads(recorded["config_json"])["precision"] == "fp32"  # the CPU's, with or without eval.amp
+    assert str(eval_store) in json.loads(recorded["inputs_json"]) and len(recorded["code_sha256"]) == 16
     rows = list(csv.DictReader(lines[1:]))
     assert rows[0]["sequence"] == "uav02" and 0.0 <= float(rows[0]["miou"]) <= 1.0
     assert "iou_Plant" in rows[0]
@@ -95,7 +98,7 @@ def test_stage_chain_through_the_cli(tmp_path: Path, layout: str, capsys: pytest
     lines = capsys.readouterr().out.splitlines()
     assert lines[0].startswith(f"{out}  [eval")
     text = "\n".join(lines)
-    for made_from in (n2, shard, n1, ground, uav02):
+    for made_from in (n2, shard, n1, ground, uav02, eval_store):
         assert str(made_from) in text, made_from
     assert "raw data: " in text and "CHANGED" not in text and "trained_on=" in text
 
@@ -215,7 +218,8 @@ def test_labelling_views_and_no_threshold_are_recorded_in_the_shard(tmp_path: Pa
     assert (labels == int(attrs["ignore_index"])).mean() > 0.5
     labels, attrs = shard("X2_views", "--confidence", "none", "--scales", "1.0", "1.5", "--hflip")
     assert labels.shape == (4, 24, 40) and (labels < int(attrs["ignore_index"])).all()
-    assert json.loads(attrs["config_json"]) == {"confidence": None, "scales": [1.0, 1.5], "hflip": True}
+    assert json.loads(attrs["config_json"]) == {"confidence": None, "scales": [1.0, 1.5], "hflip": True,
+                                              "precision": "fp32"}
 
 
 def test_nonpositive_labelling_scale_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

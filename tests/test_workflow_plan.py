@@ -192,6 +192,30 @@ def test_each_rule_kind_hashes_the_sources_it_runs(tmp_path: Path, monkeypatch: 
         before = after
 
 
+def test_outputs_record_the_sources_as_the_command_started(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """An output written at a job's end records the source hash of its kind read at the command's start (an edit
+    meanwhile is not what ran), and that hash tells one uncommitted edit from another, which '-dirty' cannot."""
+    import shutil
+
+    import g2a.provenance as provenance
+
+    copy = tmp_path / "g2a"
+    shutil.copytree(provenance._PACKAGE_DIR, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(provenance, "_PACKAGE_DIR", copy)
+    provenance.recorded_source_hash.cache_clear()
+    try:
+        provenance.freeze_code_identity()
+        started = provenance.provenance_attrs(kind="eval", config={}, inputs={})["code_sha256"]
+        assert started == provenance.source_hash("eval")
+        with open(copy / "metrics.py", "a") as handle:
+            handle.write("\n# edited while the job ran\n")
+        assert provenance.source_hash("eval") != started
+        assert provenance.provenance_attrs(kind="eval", config={}, inputs={})["code_sha256"] == started
+        assert "code_sha256" not in provenance.provenance_attrs(kind="other", config={}, inputs={})
+    finally:
+        provenance.recorded_source_hash.cache_clear()
+
+
 def test_every_rule_that_runs_g2a_has_a_code_param() -> None:
     """A rule without `code=source_hash(...)` would keep its outputs when the code that made them changes."""
     rules = Path(__file__).resolve().parents[1] / "workflow" / "rules"

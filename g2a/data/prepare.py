@@ -15,7 +15,7 @@ from g2a.data.layouts import FrameRef, csv_path, listed_csv, read_frame_list
 from g2a.data.spec import DatasetSpec, FrameList
 from g2a.data.store import write_frame_store
 from g2a.errors import DataError
-from g2a.provenance import code_version
+from g2a.provenance import code_version, recorded_source_hash
 
 
 class SourceHash:
@@ -48,6 +48,7 @@ def prepare_list(spec: DatasetSpec, fl: FrameList, out_path: Path, progress: boo
             "ignore_index": spec.ignore_index,
             "source_sha256": source.hexdigest(),
             "g2a_version": code_version(),
+            "code_sha256": recorded_source_hash("prepare"),
         }
 
     samples = _samples(spec, fl, refs, source, progress)

@@ -200,6 +200,7 @@ rule paper_qualitative:
         models=lambda wc: pair_args("--model", paper_plan(wc).qualitative_models().items()),
         stores=lambda wc: pair_args("--store", paper_plan(wc).qualitative_stores()),
         frames=lambda wc: paper_plan(wc).qualitative_frames(),
+        colours=lambda wc: config["datasets"][wc.dataset]["palette"],  # a palette edit redraws the figure
         code=source_hash("eval"),
         tables=source_hash("tables"),
     log:
