@@ -98,6 +98,29 @@ SETTINGS = dict(iterations=6, batch_labelled=2, batch_unlabelled=2, checkpoint_e
 MODEL = ModelSettings(encoder="tu-mobilenetv3_small_100")
 
 
+def test_classmix_teacher_labels_weakly_augmented_frames(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """ClassMix's teacher sees each unlabelled frame as stored or mirrored, never colour-jittered: the strong
+    augmentation comes after mixing (reference notes, section 2)."""
+    torch.set_num_threads(1)
+    data = _data()
+    frames = torch.as_tensor(data.unlabelled.images).permute(0, 3, 1, 2).float() / 255
+    views = torch.cat([frames, frames.flip(-1)])
+    seen: list[torch.Tensor] = []
+    real_predict = stage_module._predict
+
+    def recording_predict(model, images, precision):
+        seen.append(images.detach().clone())
+        return real_predict(model, images, precision)
+
+    monkeypatch.setattr(stage_module, "_predict", recording_predict)
+    settings = StageSettings(**{**SETTINGS, "iterations": 2}, unlabelled_loss="classmix")
+    train_stage(data, settings, MODEL, _job(tmp_path, "classmix"), CPU)
+    assert len(seen) == 4  # x_a and x_b of each of 2 iterations
+    for image in torch.cat(seen):
+        distance = (views - image).abs().flatten(1).amax(dim=1).min()
+        assert distance < 1e-6, "the teacher saw a jittered frame"
+
+
 @pytest.mark.parametrize("loss", [{"unlabelled_loss": "mixview"}, {"unlabelled_loss": "classmix"},
                                   {"unlabelled_loss": "mixview", "mixview_teacher": "ema"},
                                   {"unlabelled_loss": "mixview", "scale": (0.5, 1.0)}],

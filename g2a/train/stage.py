@@ -296,18 +296,22 @@ def _labelled_batch(run: _Run, data: StageData, settings: StageSettings,
     return random_scale(images, labels, settings.scale, data.ignore_index, run.generator)
 
 
-def _unlabelled_batch(run: _Run, data: StageData, settings: StageSettings, device: torch.device) -> torch.Tensor:
+def _unlabelled_batch(run: _Run, data: StageData, settings: StageSettings, device: torch.device,
+                      jitter: bool = True) -> torch.Tensor:
+    """A batch of unlabelled frames, flipped and, with `jitter`, colour-jittered (ClassMix's teacher sees them
+    weakly augmented, flips only, and its mix is jittered afterwards)."""
     assert run.unlabelled_sampler is not None and data.unlabelled is not None
     index = _share(run.unlabelled_sampler.next(settings.batch_unlabelled), run.world)
     images = to_float(to_device(data.unlabelled.images[index], device))
-    return _augment(images, None, settings, run.generator)[0]
+    return _augment(images, None, settings, run.generator, jitter)[0]
 
 
 def _augment(images: torch.Tensor, labels: torch.Tensor | None, settings: StageSettings,
-             generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor | None]:
+             generator: torch.Generator, jitter: bool = True) -> tuple[torch.Tensor, torch.Tensor | None]:
     if settings.hflip:
         images, labels = random_hflip(images, labels, generator)
-    images = color_jitter(images, *settings.color_jitter, generator=generator)
+    if jitter:
+        images = color_jitter(images, *settings.color_jitter, generator=generator)
     return images, labels
 
 
@@ -377,8 +381,8 @@ def _classmix_batch(run: _Run, data: StageData, settings: StageSettings,
                     device: torch.device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """ClassMix (Olsson et al.): mix two unlabelled images by the teacher's classes of the first."""
     assert run.teacher is not None
-    x_a = _unlabelled_batch(run, data, settings, device)
-    x_b = _unlabelled_batch(run, data, settings, device)
+    x_a = _unlabelled_batch(run, data, settings, device, jitter=False)  # the teacher labels weak views
+    x_b = _unlabelled_batch(run, data, settings, device, jitter=False)
     p_a = _predict(run.teacher, x_a, run.precision).softmax(dim=1)
     p_b = _predict(run.teacher, x_b, run.precision).softmax(dim=1)
     conf_a, y_a = p_a.max(dim=1)
