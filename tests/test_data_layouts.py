@@ -101,6 +101,16 @@ def test_airs_lists(airs_spec: DatasetSpec, airs_root: Path) -> None:
     assert len(evaluation) == 2 and evaluation[0].label == airs_root / "uav02/gt/labels/000000.png"
 
 
+def test_a_missing_evaluation_list_points_to_eval_null(airs_spec: DatasetSpec, airs_root: Path) -> None:
+    """A capture without labelled frames at a height: the fix names `eval: null` (not for a training list)."""
+    flight = airs_spec.flight[0]
+    assert flight.eval is not None
+    (airs_root / "uav02_test_gt.csv").unlink()
+    assert "eval: null" in _error(airs_spec, flight.eval)
+    (airs_root / "uav02.csv").unlink()
+    assert "eval: null" not in _error(airs_spec, flight.train)
+
+
 def test_unlabelled_list_ignores_a_label_column(airs_spec: DatasetSpec, airs_root: Path) -> None:
     write_csv(airs_root / "uav02.csv", [("uav02/images/000000.png", "no/such/label.png")])
     (ref,) = read_frame_list(airs_spec, airs_spec.flight[0].train)
@@ -141,7 +151,17 @@ def test_row_pointing_to_a_missing_file(airsim_spec: DatasetSpec, airsim_root: P
     (airsim_root / "car00/semantic/000002.png").unlink()
     text = _error(airsim_spec, airsim_spec.ground.train)
     expected = f"{airsim_root / 'car00.csv'}: row 3: label file 'car00/semantic/000002.png' not found"
-    assert text.startswith(expected)
+    assert text.startswith(expected) and "rows name missing files" not in text and "header" not in text
+
+
+def test_every_missing_row_of_a_list_is_named_at_once(airsim_spec: DatasetSpec, airsim_root: Path) -> None:
+    """An incomplete sequence is one error naming each missing row, not one run per missing file."""
+    rows = len(read_frame_list(airsim_spec, airsim_spec.ground.train))
+    for k in (1, 3):
+        (airsim_root / f"car00/images/00000{k}.png").unlink()
+    text = _error(airsim_spec, airsim_spec.ground.train)
+    assert text.startswith(f"{airsim_root / 'car00.csv'}: row 2: image file 'car00/images/000001.png' not found")
+    assert f"2 of its {rows} rows name missing files (also rows 4)" in text and "header" not in text
 
 
 def test_empty_csv(airsim_spec: DatasetSpec, airsim_root: Path) -> None:

@@ -63,7 +63,9 @@ def read_frame_list(spec: DatasetSpec, fl: FrameList) -> list[FrameRef]:
             f"frame list {fl.name!r} of data set {spec.name!r} not found",
             path=path,
             fix=f"check that the {spec.layout} layout's lists are under {root} (README, \"Data\") "
-            "or name the CSV in the config",
+            "or name the CSV in the config"
+            + ("; a height without labelled evaluation frames takes `eval: null`"
+               if any(h.eval == fl for h in spec.heights) else ""),
         )
     rows = _read_rows(path)
     if not rows:
@@ -73,7 +75,39 @@ def read_frame_list(spec: DatasetSpec, fl: FrameList) -> list[FrameRef]:
             fix="list one frame per row (image path, then label path) or remove the sequence from the config",
         )
     bases = _search_folders(root, fl, path)
-    return [_frame_ref(fl, path, number, cells, bases) for number, cells in rows]
+    refs, missing = [], []
+    for number, cells in rows:
+        try:
+            refs.append(_frame_ref(fl, path, number, cells, bases))
+        except _MissingFile as error:
+            missing.append(error)
+    if missing:
+        raise _missing_files(missing, len(rows), path)
+    return refs
+
+
+class _MissingFile(DataError):
+    """A row naming a file that is not there (collected, so one error names every such row of a list)."""
+
+    def __init__(self, number: int, message: str, path: Path) -> None:
+        super().__init__(message, path=path)
+        self.number = number
+
+
+def _missing_files(missing: list[_MissingFile], rows: int, csv_file: Path) -> DataError:
+    """One error for every row of a list whose file is missing: the first in full, the others' row numbers."""
+    first = missing[0]
+    text = first.message + (" (lists have no header row)" if len(missing) == 1 and first.number == 1 else "")
+    if len(missing) > 1:
+        others = [str(error.number) for error in missing[1:]]
+        shown = ", ".join(others[:10]) + (f" and {len(others) - 10} more" if len(others) > 10 else "")
+        text += f"; {len(missing)} of its {rows} rows name missing files (also rows {shown})"
+    fix = ("restore the files (is the sequence folder complete?) or remove those rows from the list; if the "
+           "list's paths are relative to another folder, name it as the list's `base` in the config")
+    if len(missing) == rows:
+        fix = ("no row's files are there: if the list's paths are relative to another folder, name it as the "
+               "list's `base` in the config; else restore the sequence folder")
+    return DataError(text, path=csv_file, fix=fix)
 
 
 def _read_rows(path: Path) -> list[tuple[int, list[str]]]:
@@ -129,13 +163,7 @@ def _resolve(listed: str, bases: list[Path], csv_file: Path, number: int, kind: 
     detail = f"; folder {missing_dir} does not exist" if missing_dir is not None else ""
     absolute = Path(listed).is_absolute()
     looked = "an absolute path" if absolute else "looked under " + ", ".join(map(str, bases))
-    hint = " (lists have no header row)" if number == 1 else ""
-    raise DataError(
-        f"row {number}: {kind} file {listed!r} not found ({looked}){detail}{hint}",
-        path=csv_file,
-        fix="restore the file (is the sequence folder complete?) or remove the row from the list; if the "
-            "list's paths are relative to another folder, name it as the list's `base` in the config",
-    )
+    raise _MissingFile(number, f"row {number}: {kind} file {listed!r} not found ({looked}){detail}", csv_file)
 
 
 def _missing_folder(candidates: list[Path]) -> Path | None:
