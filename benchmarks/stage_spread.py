@@ -84,7 +84,7 @@ def train_and_eval(args: argparse.Namespace, chain: Chain, config_path: Path, se
 
 def spread(values: list[float]) -> str:
     """'mean ± std (min..max)' of one setting's seeds."""
-    std = statistics.stdev(values) if len(values) > 1 else 0.0
+    std = statistics.stdev(values) if len(values) > 1 else float("nan")  # one seed has no spread
     return f"{statistics.mean(values):.3f} ± {std:.3f} ({min(values):.3f}..{max(values):.3f})"
 
 

@@ -28,5 +28,9 @@ class DataError(G2AError):
     """A data set on disk is missing, malformed or inconsistent."""
 
 
+class NotG2AOutputError(G2AError):
+    """A readable file that g2a did not write: it holds no g2a provenance (a weights file, a list, a config)."""
+
+
 class StaleInputError(G2AError):
     """An input was produced from something other than what the current chain expects."""

@@ -14,8 +14,7 @@ from g2a.data.palette import colorize
 from g2a.data.store import read_frame_store
 from g2a.errors import DataError
 from g2a.io import atomic_path
-from g2a.metrics import sample_std
-from g2a.paper import Row, Runs, read_scores
+from g2a.paper import Row, Runs, read_scores, sample_std
 
 if TYPE_CHECKING:  # torch only where a figure runs a model: the plots' jobs start without it
     import torch

@@ -15,7 +15,6 @@ This is *not* torchmetrics' per-image-averaged MeanIoU nor smp's "macro" IoU (wh
 from __future__ import annotations
 
 import sys
-from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -155,22 +154,3 @@ def rai(acc: float, baseline: float) -> float:
     if baseline == 0:
         raise ValueError("RAI is undefined for a baseline accuracy of 0")
     return float((acc - baseline) / baseline)
-
-
-def sample_std(values: Sequence[float] | np.ndarray, axis: int | None = None) -> np.ndarray | float:
-    """Sample standard deviation (ddof=1), NaN for fewer than two values: the paper's "std" (Table 3's
-    Ground-only heights 0.672 ... 0.365 give its 0.105, Ours' its 0.047; the population std gives 0.099, 0.044)."""
-    array = np.asarray(values, dtype=np.float64)
-    count = array.size if axis is None else array.shape[axis]
-    if count < 2:
-        return np.full(np.delete(array.shape, axis), np.nan) if axis is not None else float("nan")
-    std = array.std(axis=axis, ddof=1)
-    return float(std) if axis is None else std
-
-
-def mean_std_over_heights(values: Sequence[float] | np.ndarray) -> tuple[float, float]:
-    """Mean and sample standard deviation (`sample_std`) of per-height scores: the paper's "mean" and "std"."""
-    array = np.asarray(values, dtype=np.float64)
-    if array.size == 0:
-        raise ValueError("mean_std_over_heights needs at least one value")
-    return float(array.mean()), float(sample_std(array))

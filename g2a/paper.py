@@ -4,7 +4,7 @@ height, progression, ablations and per-class IoU; each a list of rows, written a
 RAI is the paper's (Appendix): (Acc1 - Acc2) / Acc2 against Ground-only. As in the paper's text ("a mean of
 0.599 ... 20.8 % improvement from Ground-only of 0.496"), the mean RAI compares the means over heights.
 With several seeds, each number is the mean over seeds and `*_seed_std` is its spread. Every std, over heights
-or seeds, is the sample std (`g2a.metrics.sample_std`), as the paper's Table 3 gives it.
+or seeds, is the sample std (`sample_std`), as the paper's Table 3 gives it.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from g2a.errors import ConfigError, DataError
-from g2a.metrics import rai, sample_std
+from g2a.metrics import rai
 from g2a.report import read_eval_csv
 
 Row = dict[str, object]
@@ -81,6 +81,17 @@ def read_scores(csvs: Sequence[Path]) -> Scores:
 def read_runs(runs: Sequence[Runs]) -> dict[str, Scores]:
     """Each run's scores, by run name (each CSV read once)."""
     return {r.name: read_scores(r.csvs) for r in runs}
+
+
+def sample_std(values: Sequence[float] | np.ndarray, axis: int | None = None) -> np.ndarray | float:
+    """Sample standard deviation (ddof=1), NaN for fewer than two values: the paper's "std" (Table 3's
+    Ground-only heights 0.672 ... 0.365 give its 0.105, Ours' its 0.047; the population std gives 0.099, 0.044)."""
+    array = np.asarray(values, dtype=np.float64)
+    count = array.size if axis is None else array.shape[axis]
+    if count < 2:
+        return np.full(np.delete(array.shape, axis), np.nan) if axis is not None else float("nan")
+    std = array.std(axis=axis, ddof=1)
+    return float(std) if axis is None else std
 
 
 def _safe_rai(value: float, reference: float) -> float:

@@ -121,8 +121,11 @@ def _provenance(args: argparse.Namespace) -> dict[str, str]:
     if "shares" in options and args.shares:
         files.append(args.shares)
     if args.kind == "qualitative" or (args.kind == "claims" and args.parts_from_config):
-        files.append(args.config)
-    return table_provenance({"kind": args.kind, **{o: getattr(args, o) for o in options}}, files)
+        from g2a.config import planned_config
+
+        files.append(str(planned_config(Path(args.config))))  # the file read: in a workflow job, its snapshot
+    sources = ("tables", "eval") if args.kind == "qualitative" else ("tables",)  # as its rule's code params
+    return table_provenance({"kind": args.kind, **{o: getattr(args, o) for o in options}}, files, sources)
 
 
 def run_paper(args: argparse.Namespace) -> int:

@@ -106,10 +106,14 @@ def provenance_attrs(*, kind: str, config: Any, inputs: dict[str, str]) -> dict[
     }
 
 
-def table_provenance(config: Any, inputs: Sequence[str | Path]) -> dict[str, str]:
+def table_provenance(config: Any, inputs: Sequence[str | Path], sources: Sequence[str] = ("tables",)) -> dict[str, str]:
     """What a table or figure records (kind "table"): the options it was made with and the files it read, each
-    by the hash `g2a provenance` checks (an HDF5 store's content hash, else the file's bytes)."""
+    by the hash `g2a provenance` checks (an HDF5 store's content hash, else the file's bytes); `code_sha256`
+    over the `sources` kinds its rule hashes (the qualitative figure's predictions add "eval")."""
     from g2a.trace import current_hash
 
-    return provenance_attrs(kind="table", config=config,
-                            inputs={str(path): current_hash(Path(path)) or "missing" for path in inputs})
+    attrs = provenance_attrs(kind="table", config=config,
+                             inputs={str(path): current_hash(Path(path)) or "missing" for path in inputs})
+    if tuple(sources) != ("tables",):
+        attrs["code_sha256"] = sha256_text(" ".join(recorded_source_hash(kind) for kind in sources))[:16]
+    return attrs

@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from g2a.errors import G2AError
+from g2a.errors import G2AError, NotG2AOutputError
 from g2a.io import sha256_file
 
 
@@ -76,12 +76,12 @@ def _text_record(path: Path) -> str:
         with Image.open(path) as image:
             text = getattr(image, "text", {}).get(PNG_PROVENANCE_KEY)
         if text is None:
-            raise G2AError("PNG has no g2a provenance", path=path,
+            raise NotG2AOutputError("PNG has no g2a provenance", path=path,
                            fix="redraw it with the g2a that made it (snakemake)")
         return text
     first = path.read_text().split("\n", 1)[0]
     if not first.startswith("# g2a provenance: "):
-        raise G2AError("CSV has no g2a provenance line", path=path)
+        raise NotG2AOutputError("CSV has no g2a provenance line", path=path)
     return first.removeprefix("# g2a provenance: ")
 
 
@@ -127,8 +127,10 @@ def trace(path: Path, indent: int = 0, seen: set[Path] | None = None, verify: bo
             continue
         try:
             lines.extend(trace(source, indent + 1, seen, verify))
-        except G2AError:  # an input g2a did not write (a local weights file): a leaf, its recorded bytes unchanged
+        except NotG2AOutputError:  # an input g2a did not write (a local weights file): a leaf, its bytes unchanged
             lines.append(f"{pad}  {source}  [not a g2a output; unchanged, sha256 {now[:12]}]")
+        except G2AError as error:  # a g2a output whose record is damaged: shown, the trace goes on
+            lines.append(f"{pad}  {source}  [unreadable: {error.message}]")
     if record.kind == "frame_store":
         lines.append(f"{pad}  raw data: {record.details.get('source_root')}/{record.details.get('source_csv')} "
                      f"(sha256 of list and files {str(record.details.get('source_sha256'))[:12]})")

@@ -17,7 +17,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -394,15 +394,13 @@ def stage_rule_names(family: str, stages: int) -> list[str]:
     return [f"{family}_{i}" for i in range(first, stages + 1)]
 
 
-def expand_stage_patterns(
-    overrides: Mapping[str, Any], stages: int, what: str, merge: Callable[[Any, Any], Any] | None = None
-) -> dict[str, Any]:
+def expand_stage_patterns(overrides: Mapping[str, Any], stages: int, what: str, by_key: bool = False) -> dict[str, Any]:
     """Per-rule overrides (a profile's set-threads or set-resources) with each `<family>_*` entry given to
     every stage's rule of that family; other names are kept as they are.
 
-    A rule's own entry wins over its pattern's: whole (threads), or key by key with `merge(pattern, own)`
-    (resources, as Snakemake lays one rule's override over its own resources). A profile cannot know how
-    many heights a config has, and its per-rule entries name rules exactly.
+    A rule's own entry wins over its pattern's: whole (threads), or with `by_key` key by key, in the type of
+    the rule's own entry (resources, as Snakemake lays one rule's override over its own resources). A profile
+    cannot know how many heights a config has, and its per-rule entries name rules exactly.
     """
     expanded = dict(overrides)
     for key, value in overrides.items():
@@ -418,8 +416,9 @@ def expand_stage_patterns(
         for rule in stage_rule_names(family, stages):
             if rule not in overrides:
                 expanded[rule] = value
-            elif merge is not None:
-                expanded[rule] = merge(value, overrides[rule])
+            elif by_key:
+                own = overrides[rule]
+                expanded[rule] = type(own)({**value, **own})
     return expanded
 
 

@@ -14,7 +14,6 @@ from g2a.metrics import (
     confusion_matrix,
     iou_per_class,
     mean_iou,
-    mean_std_over_heights,
     pixel_accuracy,
     rai,
 )
@@ -144,13 +143,8 @@ def test_out_of_range_labels_are_reported():
         confusion_matrix(np.zeros((2, 2)), np.zeros((2, 3)), 3, IGNORE)
 
 
-def test_rai_and_mean_std():
+def test_rai():
     assert rai(0.55, 0.5) == pytest.approx(0.1)
     assert rai(0.4, 0.5) == pytest.approx(-0.2)
     with pytest.raises(ValueError, match="undefined for a baseline accuracy of 0"):
         rai(0.3, 0.0)
-    mean, std = mean_std_over_heights([0.2, 0.4])
-    assert mean == pytest.approx(0.3) and std == pytest.approx(0.1 * 2**0.5)  # the sample std (ddof=1)
-    table3 = [0.672, 0.616, 0.561, 0.519, 0.479, 0.446, 0.418, 0.388, 0.365]  # the paper's Ground-only row
-    assert round(mean_std_over_heights(table3)[1], 3) == 0.105  # its std column
-    assert math.isnan(mean_std_over_heights([0.5])[1])

@@ -84,6 +84,17 @@ def test_forward_padded_crops_back_odd_sizes(model):
         assert forward_padded(model, torch.rand(1, 3, 5, 7)).shape == (1, 9, 5, 7)  # too small to reflect
 
 
+def test_forward_padded_keeps_every_pixel_in_place() -> None:
+    """Padding goes bottom/right and the crop takes the top-left H x W: a per-pixel network's logits at 50 x 70
+    (padded to 64 x 96) are its logits of the unpadded image, pixel by pixel."""
+    per_pixel = torch.nn.Conv2d(3, 9, kernel_size=1)
+    x = torch.rand(2, 3, 50, 70)
+    with torch.no_grad():
+        torch.testing.assert_close(forward_padded(per_pixel, x), per_pixel(x))
+        tiny = torch.rand(1, 3, 5, 7)  # replicate padding
+        torch.testing.assert_close(forward_padded(per_pixel, tiny), per_pixel(tiny))
+
+
 def test_forward_padded_equals_plain_forward_when_divisible(model):
     x = torch.rand(1, 3, 32, 48)
     with torch.no_grad():

@@ -22,8 +22,10 @@ from g2a.paper import (
     main_table,
     per_class_table,
     progression_table,
+    sample_std,
 )
 from g2a.paper_commands import run_paper
+from g2a.provenance import provenance_attrs
 from g2a.report import markdown_table, write_table
 from g2a.workflow import Baselines, Chain, PaperPlan
 
@@ -34,7 +36,8 @@ def write_eval(path: Path, miou: dict[float, float], test: float | None = None,
                iou: dict[str, list[float]] | None = None) -> Path:
     """An eval CSV as `g2a eval` writes it: provenance line, a row per sequence (uavHH, test)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    lines = ['# g2a provenance: {"kind": "eval"}',
+    record = json.dumps(provenance_attrs(kind="eval", config={"model": "N"}, inputs={}), sort_keys=True)
+    lines = [f"# g2a provenance: {record}",
              "model,sequence,height,frames,miou,pixel_accuracy," + ",".join(f"iou_{c}" for c in CLASSES)]
     rows = [(f"uav{int(h):02d}", f"{h:.1f}", m) for h, m in miou.items()]
     if test is not None:
@@ -45,6 +48,15 @@ def write_eval(path: Path, miou: dict[float, float], test: float | None = None,
         lines.append(f"N,{sequence},{height},4,{m:.6f},0.9," + ",".join(cells))
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def test_std_is_the_sample_std_as_the_papers_table_3() -> None:
+    table3 = [0.672, 0.616, 0.561, 0.519, 0.479, 0.446, 0.418, 0.388, 0.365]  # the paper's Ground-only row
+    assert round(sample_std(table3), 3) == 0.105  # its std column (the population std would give 0.099)
+    assert sample_std([0.2, 0.4]) == pytest.approx(0.1 * 2**0.5) and math.isnan(sample_std([0.5]))
+    seeds = np.array([[0.2, 0.5], [0.4, 0.5]])  # (seeds, heights)
+    np.testing.assert_allclose(sample_std(seeds, axis=0), [0.1 * 2**0.5, 0.0])
+    assert np.isnan(sample_std(seeds[:1], axis=0)).all()  # one seed: no spread
 
 
 def test_main_table_is_the_mean_over_seeds_with_the_papers_rai(tmp_path: Path) -> None:
@@ -197,6 +209,7 @@ def test_cli_writes_csv_markdown_and_plot(tmp_path: Path, capsys: pytest.Capture
         lines = trace(made)
         assert lines[0].startswith(f"{made}  [table, g2a ") and "CHANGED" not in "\n".join(lines)
         assert [line.strip().split("  ")[0] for line in lines[1:]] == sorted(map(str, (go, oracle, ours)))
+        assert all("[eval, g2a " in line for line in lines[1:])  # each eval CSV's own record, read
     oracle.write_text(oracle.read_text().replace("0.700000", "0.800000", 1))
     assert any(str(oracle) in line and "CHANGED since" in line for line in trace(tmp_path / "t.csv"))
 
@@ -340,11 +353,16 @@ def test_the_default_configs_ablations_each_test_a_part_of_claim_4(plan: PaperPl
         {"scratch_no_nearest_neighbour": "scratch"})
 
 
-def test_qualitative_defaults_to_lowest_middle_and_top_height(plan: PaperPlan) -> None:
-    labels = [label for label, _ in plan.qualitative_stores()]
-    assert labels[0] == "2 m" and labels[-1] == "4 m" and len(labels) == 3
-    assert json.dumps([str(p) for p in plan.outputs()]).count("paper/") == len(plan.outputs())
-    assert np.all([p.parent == R / "paper" for p in plan.outputs()])
+def test_qualitative_defaults_to_lowest_middle_and_top_height(tmp_path: Path) -> None:
+    config = fixture_config(tmp_path, "airsim", heights=(1, 2, 3, 4, 5, 6, 7))  # six flight heights
+    plan = PaperPlan(dataset_spec(config, "fixture"), Path("results"), config)
+    assert [label for label, _ in plan.qualitative_stores()] == ["2 m", "5 m", "7 m"]
+    chosen = PaperPlan(plan.spec, plan.results, {**config, "paper": {"qualitative": {"heights": [6, 3]}}})
+    assert [label for label, _ in chosen.qualitative_stores()] == ["6 m", "3 m"]
+
+
+def test_every_paper_output_is_under_paper(plan: PaperPlan) -> None:
+    assert plan.outputs() and all(p.parent == R / "paper" for p in plan.outputs())
 
 
 @pytest.mark.parametrize(("summary", "message"), [
@@ -404,6 +422,17 @@ def test_plot_writes_the_summary_and_the_height_plot(tmp_path: Path, capsys: pyt
     capsys.readouterr()
     assert main(["plot", "--eval", str(go), "--plot", str(out["png"]), "--table", str(out["csv"])]) == 2
     assert "is not NAME=CSV" in capsys.readouterr().err
+
+
+def test_a_table_traces_a_damaged_input_record_as_unreadable(tmp_path: Path) -> None:
+    """An eval CSV whose provenance line is broken is shown as unreadable, not as a file g2a did not write."""
+    from g2a.trace import trace
+
+    go = write_eval(tmp_path / "go.csv", {2: 0.5, 3: 0.4})
+    go.write_text("# g2a provenance: {not json\n" + go.read_text().split("\n", 1)[1])
+    assert main(["paper", "main", "--run", f"Ground-only={go}", "--csv", str(tmp_path / "t.csv")]) == 0
+    (line,) = trace(tmp_path / "t.csv")[1:]
+    assert line.strip().startswith(f"{go}  [unreadable: cannot read its provenance")
 
 
 def test_a_sequence_without_an_miou_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

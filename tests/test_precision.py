@@ -112,11 +112,27 @@ def test_fp16_autocast_and_scaler_run_where_amp_is_enabled(tmp_path: Path, monke
     """The real fp16 path (autocast + GradScaler), run on the CPU by enabling AMP there (slow on CPUs: 2 steps)."""
     torch.set_num_threads(1)
     monkeypatch.setattr(device_module, "AMP_DEVICE_TYPES", ("cuda", "cpu"))
+    contexts, scaled = [], []
+    real_autocast, real_scale = device_module.Precision.autocast, torch.amp.GradScaler.scale
+
+    def spy_autocast(self):
+        contexts.append(real_autocast(self))
+        return contexts[-1]
+
+    def spy_scale(self, outputs):
+        scaled.append(outputs)
+        return real_scale(self, outputs)
+
+    monkeypatch.setattr(device_module.Precision, "autocast", spy_autocast)
+    monkeypatch.setattr(torch.amp.GradScaler, "scale", spy_scale)
     settings = StageSettings(**{**SETTINGS, "iterations": 2}, unlabelled_loss="none", amp="fp16")
     path = train_stage(_data(), settings, MODEL, _job(tmp_path, "fp16"), CPU)
     weights, meta = load_checkpoint(path)
     assert meta["precision"] == "fp16"
     assert all(torch.isfinite(w).all() for w in weights.values() if w.dtype.is_floating_point)
+    assert len(scaled) == 2, "each step's loss goes through the GradScaler"
+    forward = [c for c in contexts if isinstance(c, torch.autocast)]
+    assert len(forward) >= 2 and all(c.fast_dtype == torch.float16 for c in forward)
 
 
 def test_fp32_on_a_gpu_that_runs_convolutions_in_tf32_is_recorded_as_tf32(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -230,8 +230,9 @@ def test_mixview_labels_come_from_the_chosen_predictor(tmp_path: Path, monkeypat
     settings = StageSettings(**{**SETTINGS, "iterations": 3}, unlabelled_loss="mixview", mixview_teacher=teacher)
     train_stage(_data(), settings, MODEL, _job(tmp_path, teacher), CPU)
     assert len(predicted) == 3
-    if teacher == "online":
+    if teacher == "online":  # the model being trained: it has gradients, not a frozen copy
         assert updated == [] and all(m is predicted[0] for m in predicted)
+        assert all(p.requires_grad for p in predicted[0].parameters())
     else:
         assert len(updated) == 3 and all(m is updated[0] for m in predicted)
         assert not any(p.requires_grad for p in updated[0].parameters())

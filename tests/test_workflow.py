@@ -107,12 +107,12 @@ def test_swapped_hyperparameters_are_noticed(finished_run: Path, tmp_path: Path)
     workdir = copy_run(finished_run, tmp_path)
     config = yaml.safe_load((workdir / "test.yaml").read_text())
     train = config["train"]
-    assert (train["iterations"], train["checkpoint_every"]) == (4, 2)
-    train["iterations"], train["checkpoint_every"] = 2, 4  # the same two values, swapped between keys
+    assert (train["iterations"], train["batch_unlabelled"]) == (4, 2)
+    train["iterations"], train["batch_unlabelled"] = 2, 4  # the same two values, swapped between two keys
     (workdir / "test.yaml").write_text(yaml.safe_dump(config))
     planned = set(planned_jobs(workdir, TARGET))
     assert planned >= {"train_2", "train_3", "train_4"}
-    # N_1 trains stages."1".iterations, and checkpoint_every decides no weights: nothing of N_1's changed
+    # N_1 trains stages."1".iterations on labelled frames alone (no unlabelled batch): nothing of N_1's changed
     assert "train_1" not in planned
 
 
@@ -159,7 +159,7 @@ def test_invalid_config_is_rejected_by_the_schema(tmp_path: Path) -> None:
     write_config(tmp_path, train={"lr": -0.5})
     result = snakemake(tmp_path, "-n", TARGET, check=False)
     assert result.returncode != 0
-    assert "lr" in result.stdout + result.stderr
+    assert "On instance['train']['lr']:\n    -0.5" in result.stdout + result.stderr  # the key and its value
 
 
 def test_results_elsewhere_is_refused_with_the_way_to_move_them(tmp_path: Path) -> None:

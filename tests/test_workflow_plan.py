@@ -199,6 +199,7 @@ def test_outputs_record_the_sources_as_the_command_started(tmp_path: Path, monke
 
     import g2a.provenance as provenance
 
+    provenance.git_commit()  # cached from the real checkout: the copy below is no git repository
     copy = tmp_path / "g2a"
     shutil.copytree(provenance._PACKAGE_DIR, copy, ignore=shutil.ignore_patterns("__pycache__"))
     monkeypatch.setattr(provenance, "_PACKAGE_DIR", copy)
@@ -212,6 +213,8 @@ def test_outputs_record_the_sources_as_the_command_started(tmp_path: Path, monke
         assert provenance.source_hash("eval") != started
         assert provenance.provenance_attrs(kind="eval", config={}, inputs={})["code_sha256"] == started
         assert "code_sha256" not in provenance.provenance_attrs(kind="other", config={}, inputs={})
+        figure = provenance.table_provenance({}, [], sources=("tables", "eval"))["code_sha256"]
+        assert figure != provenance.table_provenance({}, [])["code_sha256"]  # a prediction's code too
     finally:
         provenance.recorded_source_hash.cache_clear()
 
@@ -313,11 +316,20 @@ def test_a_stage_pattern_gives_every_stage_rule_its_entry_unless_the_rule_has_it
 
 
 def test_a_rules_own_resources_go_over_its_patterns_key_by_key() -> None:
-    overrides = {"train_*": {"gpu": 1, "mem_mb": 16000, "runtime": 120}, "train_1": {"runtime": 300}}
-    expanded = expand_stage_patterns(overrides, 3, "set-resources", merge=lambda pattern, own: {**pattern, **own})
-    assert expanded["train_1"] == {"gpu": 1, "mem_mb": 16000, "runtime": 300}
-    assert expanded["train_3"] == {"gpu": 1, "mem_mb": 16000, "runtime": 120}
-    assert expand_stage_patterns(expanded, 3, "set-resources", merge=lambda p, o: {**p, **o}) == expanded  # again
+    """As the workflow expands a profile's set-resources: key by key, in Snakemake's parsed Resources type."""
+    from snakemake.resources import Resources
+
+    def values(resources: Resources) -> dict:
+        return {key: resource.value for key, resource in resources.items()}
+
+    overrides = {"train_*": Resources.from_mapping({"gpu": 1, "mem_mb": 16000, "runtime": 120}),
+                 "train_1": Resources.from_mapping({"runtime": 300})}
+    expanded = expand_stage_patterns(overrides, 3, "set-resources", by_key=True)
+    assert isinstance(expanded["train_1"], Resources)
+    assert values(expanded["train_1"]) == {"gpu": 1, "mem_mb": 16000, "runtime": 300}
+    assert values(expanded["train_3"]) == {"gpu": 1, "mem_mb": 16000, "runtime": 120}
+    again = expand_stage_patterns(expanded, 3, "set-resources", by_key=True)
+    assert {rule: values(v) for rule, v in again.items()} == {rule: values(v) for rule, v in expanded.items()}
     assert expand_stage_patterns({"train_*": 8, "train_1": 2}, 3, "set-threads")["train_1"] == 2
 
 

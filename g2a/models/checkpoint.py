@@ -25,7 +25,7 @@ import safetensors
 import safetensors.torch
 import torch
 
-from g2a.errors import G2AError, StaleInputError
+from g2a.errors import G2AError, NotG2AOutputError, StaleInputError
 from g2a.io import atomic_path, sha256_file
 from g2a.provenance import provenance_attrs
 
@@ -162,19 +162,19 @@ def load_checkpoint(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str
         tensors, metadata = _read_safetensors(path)
         header = _g2a_header(metadata)
         if header is None:
-            raise G2AError("not a g2a checkpoint: a safetensors file without g2a's metadata", path=path,
+            raise NotG2AOutputError("not a g2a checkpoint: a safetensors file without g2a's metadata", path=path,
                            fix="pass it as a model weights_file instead")
         provenance_json = json.dumps(header["provenance"])
     elif kind == "torch":
         content = _read_torch(path)
         if not isinstance(content, dict) or content.get("g2a_format") != FORMAT:
-            raise G2AError("not a g2a checkpoint: a torch file without g2a's metadata", path=path,
+            raise NotG2AOutputError("not a g2a checkpoint: a torch file without g2a's metadata", path=path,
                            fix="pass it as a model weights_file instead")
         tensors, provenance_json = content.get("state_dict"), content.get("provenance_json")
         if not isinstance(provenance_json, str):
             raise G2AError("not a g2a checkpoint: provenance_json missing", path=path)
     else:
-        raise G2AError("not a g2a checkpoint (neither a safetensors nor a torch file)", path=path)
+        raise NotG2AOutputError("not a g2a checkpoint (neither a safetensors nor a torch file)", path=path)
     try:
         provenance = json.loads(provenance_json)
     except json.JSONDecodeError:

@@ -55,22 +55,21 @@ def expand_stage_overrides():
     """A profile's `train_*`, `pseudolabel_*`, `eval_*` entries of set-threads / set-resources, given to every
     stage's rule (train_1 … train_n for this config's n heights) that the profile does not name itself."""
     from snakemake.exceptions import WorkflowError
-    from snakemake.resources import Resources
 
     from g2a.errors import ConfigError
 
     settings = workflow.resource_settings
     # Snakemake 9 (pinned) looks a rule's overrides up by its exact name in these parsed forms of the options;
     # a rule's own resources go over its pattern's key by key, its own threads replace the pattern's
-    for attribute, option, merge in (
-        ("_parsed_overwrite_threads", "set-threads", None),
-        ("_parsed_overwrite_resources", "set-resources", lambda pattern, own: Resources({**pattern, **own})),
+    for attribute, option, by_key in (
+        ("_parsed_overwrite_threads", "set-threads", False),
+        ("_parsed_overwrite_resources", "set-resources", True),
     ):
         if not hasattr(settings, attribute):
             raise WorkflowError(f"this Snakemake has no {attribute}: g2a's {option} patterns need the pinned Snakemake "
                                 "(environment.lock). Fix: `make env`, or name each stage's rule in the profile")
         try:
-            expanded = expand_stage_patterns(getattr(settings, attribute), MAX_STAGES, option, merge)
+            expanded = expand_stage_patterns(getattr(settings, attribute), MAX_STAGES, option, by_key)
         except ConfigError as error:
             raise WorkflowError(str(error)) from None
         setattr(settings, attribute, expanded)
