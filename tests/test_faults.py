@@ -659,6 +659,7 @@ def test_kill_campaign_loses_and_corrupts_nothing(reference_run: Path, tmp_path:
             snakemake(workdir, "--unlock")
         snakemake(workdir, CHAIN_TARGET)  # the profile sets --rerun-incomplete
     finally:
+        watcher_ran = watcher.is_alive()  # a watcher thread that died would see no half-written file
         watcher.stop.set()
         watcher.join()
         if process.poll() is None:
@@ -668,7 +669,8 @@ def test_kill_campaign_loses_and_corrupts_nothing(reference_run: Path, tmp_path:
     lost = compare_outputs(workdir, reference, present_only=False)
     COUNTS["outputs lost"] += len(lost)
     assert not lost, lost
-    assert not watcher.partial
+    assert not watcher.partial and watcher_ran
+    assert COUNTS["final-name files sampled"] >= len(FINAL), "the watcher saw every final output's versions"
     assert COUNTS["kill points survived"] == kills
     assert {what.split()[0] for what in log} == {"train", "pseudolabel", "workflow"} or kills < 3
     assert not list((workdir / "results/synth/.state").rglob("*.state")), "no training state is left over"

@@ -61,10 +61,12 @@ def test_cli_rewrites_the_page(tmp_path: Path, capsys: pytest.CaptureFixture[str
     assert "included results/table.md" in capsys.readouterr().out
 
 
-def test_page_without_blocks_is_an_error(tmp_path: Path) -> None:
+def test_page_without_blocks_is_an_error(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     page = tmp_path / "README.md"
     page.write_text("# nothing\n")
     assert main(["readme", str(page)]) == 2
+    err = capsys.readouterr().err
+    assert str(page) in err and "no `<!-- include: FILE -->`" in err and page.read_text() == "# nothing\n"
 
 
 @pytest.mark.parametrize("page", ["README.md", "docs/measurements.md", "docs/runs.md"])

@@ -63,7 +63,7 @@ def test_stage_chain_through_the_cli(tmp_path: Path, layout: str, capsys: pytest
          "--out", str(shard))
     with h5py.File(shard) as handle:
         assert handle["labels"].shape == (4, 24, 40) and handle["labels"].chunks == (1, 24, 40)
-        assert handle.attrs["producer_checkpoint_sha256"] and handle.attrs["height"] == 2.0
+        assert handle.attrs["producer_checkpoint_sha256"] == sha256_file(n1) and handle.attrs["height"] == 2.0
     _run("train", *common, "--stage", "N2", "--labelled", str(ground), "--labelled", f"{uav02}={shard}",
          "--unlabelled", str(uav02), "--out", str(n2))
     _, provenance = load_checkpoint(n2)
