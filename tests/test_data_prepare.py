@@ -114,6 +114,22 @@ def test_size_mismatch(airsim_spec: DatasetSpec, airsim_root: Path, tmp_path: Pa
     assert text.startswith(f"{label}: label is 41x24 px but its image") and "(row 1 of uav03.csv)" in text
 
 
+def test_frames_of_another_aspect_ratio_are_named_when_stretched(airsim_spec: DatasetSpec, airsim_root: Path,
+                                                                 tmp_path: Path,
+                                                                 caplog: pytest.LogCaptureFixture) -> None:
+    """The resolution stretches every frame to it: a 4:3 frame among 5:3 ones is stored, with a warning."""
+    prepare_list(airsim_spec, airsim_spec.ground.train, tmp_path / "as_configured.h5", progress=False)
+    assert "aspect ratio" not in caplog.text  # 24 x 40 frames at a 12 x 20 resolution keep their proportions
+    rng = np.random.default_rng(0)
+    write_png(airsim_root / "car00/images/000001.png", rng.integers(0, 256, (30, 40, 3), dtype=np.uint8))
+    write_png(airsim_root / "car00/semantic/000001.png", np.zeros((30, 40), np.uint8))
+    store = read_frame_store(prepare_list(airsim_spec, airsim_spec.ground.train, tmp_path / "car00.h5",
+                                          progress=False))
+    assert store.images.shape[1:3] == (12, 20)
+    assert "fixture/car00: 1 of 4 frames (1 at 40x30) have another aspect ratio than the resolution 20x12" in \
+        caplog.text and "datasets.fixture.resolution" in caplog.text
+
+
 def test_empty_list(airs_spec: DatasetSpec, airs_root: Path, tmp_path: Path) -> None:
     (airs_root / "uav03.csv").write_text("")
     text = _fails(airs_spec, "uav03", tmp_path / "uav03.h5")

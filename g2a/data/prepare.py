@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import hashlib
+import io
+import logging
+from collections import Counter
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from PIL import Image
 from tqdm import tqdm
 
 from g2a.data.images import load_pair
@@ -16,6 +20,8 @@ from g2a.data.spec import DatasetSpec, FrameList
 from g2a.data.store import write_frame_store
 from g2a.errors import DataError
 from g2a.provenance import code_version, recorded_source_hash
+
+log = logging.getLogger(__name__)
 
 
 class SourceHash:
@@ -60,11 +66,13 @@ def _samples(
     spec: DatasetSpec, fl: FrameList, refs: list[FrameRef], source: SourceHash, progress: bool
 ) -> Iterator[tuple[np.ndarray, np.ndarray | None]]:
     """Decode each frame once (hashing its bytes on the way), with a progress bar on a terminal."""
+    sizes: Counter[tuple[int, int]] = Counter()
     with tqdm(total=len(refs), desc=f"prepare {spec.name}/{fl.name}", unit="frame",
               disable=None if progress else True, leave=False) as bar:
         for ref in refs:
             image_data = _read_bytes(ref.image)
             source.add(image_data)
+            sizes[_stored_size(image_data)] += 1
             label_data = None
             if ref.label is not None:
                 label_data = _read_bytes(ref.label)
@@ -77,6 +85,30 @@ def _samples(
                                 fix=error.fix) from None
             yield pair
             bar.update(1)
+    warn_stretched(spec, fl, sizes)
+
+
+def _stored_size(data: bytes) -> tuple[int, int]:
+    """(H, W) from an image's header (its pixels are decoded once, by load_pair), (0, 0) if it has none."""
+    try:
+        with Image.open(io.BytesIO(data)) as image:
+            width, height = image.size
+    except (OSError, ValueError):  # load_pair names the file and the fix
+        return 0, 0
+    return height, width
+
+
+def warn_stretched(spec: DatasetSpec, fl: FrameList, sizes: Counter[tuple[int, int]]) -> None:
+    """Warn where frames of another aspect ratio than the configured resolution's are stretched to it."""
+    height, width = spec.resolution
+    stretched = {size: n for size, n in sizes.items()
+                 if size[0] and abs(size[1] / size[0] - width / height) > 0.01 * width / height}
+    if not stretched:
+        return
+    shown = ", ".join(f"{n} at {w}x{h}" for (h, w), n in sorted(stretched.items(), key=lambda item: -item[1])[:3])
+    log.warning("%s/%s: %d of %d frames (%s) have another aspect ratio than the resolution %dx%d (W x H) and are "
+                "stretched to it; set datasets.%s.resolution ([H, W]) to their proportions to keep them",
+                spec.name, fl.name, sum(stretched.values()), sum(sizes.values()), shown, width, height, spec.name)
 
 
 def _read_bytes(path: Path) -> bytes:
