@@ -266,8 +266,9 @@ def test_primitives_contains_each_kind(point: tuple[float, float, float], expect
 
 
 @pytest.mark.parametrize("world_id", [synth_writer.TRAIN_WORLD, synth_writer.TEST_WORLD])
-def test_the_camera_never_flies_into_an_object(world_id: int) -> None:
-    world = World(0, world_id)
+@pytest.mark.parametrize("seed", [0, 56])  # 56: a narrow road (5.43 m a half), the route 0.21 m from a parked car
+def test_the_camera_never_flies_into_an_object(world_id: int, seed: int) -> None:
+    world = World(seed, world_id)
     for k in range(0, 240, 2):
         for h in HEIGHTS:
             pose = route_pose(world.params, k, h)
