@@ -104,7 +104,7 @@ train:                    # every stage N_i (Algorithm 1); override one stage un
   batch_labelled: 8       # (x, ŷ) from Ψ_i per iteration
   batch_unlabelled: 8     # x_i from U_i per iteration (MixView)
   lr: 0.05                # CPU default: from random init, 0.05 learns what 0.01 misses in these short stages
-                          # (the street before 4715d75: Ground-only Car IoU at 2 m 0.40 against 0.03); the paper: 0.01
+                          # (the street before 4715d75: at 0.01 Ground-only's Car IoU stayed <= 0.03); the paper: 0.01
   momentum: 0.9
   weight_decay: 1.0e-4
   poly_power: 0.9

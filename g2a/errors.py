@@ -29,7 +29,7 @@ class DataError(G2AError):
 
 
 class NotG2AOutputError(G2AError):
-    """A readable file that g2a did not write: it holds no g2a provenance (a weights file, a list, a config)."""
+    """A readable file that holds no g2a provenance record (a weights file, a list, a config, a training curve)."""
 
 
 class StaleInputError(G2AError):

@@ -127,8 +127,8 @@ def trace(path: Path, indent: int = 0, seen: set[Path] | None = None, verify: bo
             continue
         try:
             lines.extend(trace(source, indent + 1, seen, verify))
-        except NotG2AOutputError:  # an input g2a did not write (a local weights file): a leaf, its bytes unchanged
-            lines.append(f"{pad}  {source}  [not a g2a output; unchanged, sha256 {now[:12]}]")
+        except NotG2AOutputError:  # an input without a record of its own (a weights file, a curve): a leaf
+            lines.append(f"{pad}  {source}  [no g2a record; unchanged, sha256 {now[:12]}]")
         except G2AError as error:  # a g2a output whose record is damaged: shown, the trace goes on
             lines.append(f"{pad}  {source}  [unreadable: {error.message}]")
     if record.kind == "frame_store":

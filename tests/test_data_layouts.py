@@ -111,6 +111,15 @@ def test_a_missing_evaluation_list_points_to_eval_null(airs_spec: DatasetSpec, a
     assert "eval: null" not in _error(airs_spec, flight.train)
 
 
+def test_a_missing_list_a_height_trains_on_does_not_point_to_eval_null(airsim_spec: DatasetSpec,
+                                                                        airsim_root: Path) -> None:
+    """AirSim-Drone's one list per height is its training and its evaluation list: eval: null would not help."""
+    flight = airsim_spec.flight[0]
+    assert flight.eval == flight.train
+    (airsim_root / "uav02.csv").unlink()
+    assert "not found" in _error(airsim_spec, flight.train) and "eval: null" not in _error(airsim_spec, flight.eval)
+
+
 def test_unlabelled_list_ignores_a_label_column(airs_spec: DatasetSpec, airs_root: Path) -> None:
     write_csv(airs_root / "uav02.csv", [("uav02/images/000000.png", "no/such/label.png")])
     (ref,) = read_frame_list(airs_spec, airs_spec.flight[0].train)

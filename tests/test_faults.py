@@ -670,7 +670,7 @@ def test_kill_campaign_loses_and_corrupts_nothing(reference_run: Path, tmp_path:
     COUNTS["outputs lost"] += len(lost)
     assert not lost, lost
     assert not watcher.partial and watcher_ran
-    assert COUNTS["final-name files sampled"] >= len(FINAL), "the watcher saw every final output's versions"
+    assert COUNTS["final-name files sampled"] >= len(FINAL), "the watcher sampled the final outputs' versions"
     assert COUNTS["kill points survived"] == kills
     assert {what.split()[0] for what in log} == {"train", "pseudolabel", "workflow"} or kills < 3
     assert not list((workdir / "results/synth/.state").rglob("*.state")), "no training state is left over"

@@ -276,8 +276,8 @@ def test_a_weights_file_is_an_input_of_the_checkpoint(tmp_path: Path) -> None:
     assert inputs[str(weights)] == sha256_file(weights)
     from g2a.trace import trace
 
-    lines = trace(n1)  # the weights file is a leaf of the trace, not a g2a output to read the provenance of
-    assert any(str(weights) in line and "not a g2a output; unchanged" in line for line in lines)
+    lines = trace(n1)  # the weights file is a leaf of the trace: it holds no provenance to follow
+    assert any(str(weights) in line and "no g2a record; unchanged" in line for line in lines)
     assert any(str(frames / "car00.h5") in line and "frame_store" in line for line in lines)
 
 

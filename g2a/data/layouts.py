@@ -65,7 +65,7 @@ def read_frame_list(spec: DatasetSpec, fl: FrameList) -> list[FrameRef]:
             fix=f"check that the {spec.layout} layout's lists are under {root} (README, \"Data\") "
             "or name the CSV in the config"
             + ("; a height without labelled evaluation frames takes `eval: null`"
-               if any(h.eval == fl for h in spec.heights) else ""),
+               if any(h.eval == fl for h in spec.heights) and all(h.train != fl for h in spec.heights) else ""),
         )
     rows = _read_rows(path)
     if not rows:
