@@ -113,6 +113,33 @@ def test_a_palette_label_in_class_order_or_with_colours_of_its_own_is_read_by_in
     assert np.array_equal(load_label(both, (8, 12), 5, 255, palette=shared), label)
 
 
+@pytest.mark.parametrize("name", ["airsim", "airs"])
+def test_the_shipped_data_sets_palettes_read_their_own_palette_labels(tmp_path: Path, name: str) -> None:
+    """config.yaml's real data sets: a palette PNG in their class order (ids, colours, ignore value) reads as
+    its ids, and the same classes under swapped colours are refused, with config.yaml's palette itself."""
+    import yaml
+
+    from g2a.config import dataset_spec
+
+    config = yaml.safe_load((Path(__file__).resolve().parents[1] / "config" / "config.yaml").read_text())
+    spec = dataset_spec(config, name)
+    colours = [tuple(rgb) for rgb in spec.palette]
+    label = RNG.integers(0, spec.num_classes, size=(8, 12), dtype=np.uint8)
+    label[0, :4] = np.arange(4)  # the first classes appear, whatever the draw
+    label[-1, -1] = spec.ignore_index
+    table = colours + [(0, 0, 0)] * (256 - len(colours))
+    ordered = _palette_png(tmp_path / "ordered.png", label, table)
+    assert np.array_equal(load_label(ordered, (8, 12), spec.num_classes, spec.ignore_index, palette=spec.palette),
+                          label)
+    swapped = table.copy()
+    swapped[0], swapped[1] = table[1], table[0]
+    relabelled = label.copy()
+    relabelled[label == 0], relabelled[label == 1] = 1, 0
+    text = _message(load_label, _palette_png(tmp_path / "swapped.png", relabelled, swapped), (8, 12),
+                    spec.num_classes, spec.ignore_index, palette=spec.palette)
+    assert "class colours under other indices" in text
+
+
 def test_a_palette_label_with_the_class_colours_reordered_is_refused(tmp_path: Path) -> None:
     """pngquant and friends store a colour-coded label as a palette PNG in an order of their own."""
     label = RNG.integers(0, 5, size=(8, 12), dtype=np.uint8)
