@@ -59,11 +59,11 @@ def _as_rgb(image: Image.Image, path: Path) -> Image.Image:
                     fix="save the image as 8-bit RGB (is an image listed where a label belongs?)")
 
 
-def image_size(path: str | Path) -> tuple[int, int]:
-    """(H, W) of an image file from its header, without decoding the pixels."""
+def image_size(path: str | Path, data: bytes | None = None) -> tuple[int, int]:
+    """(H, W) of an image file (or its bytes, already read) from its header, without decoding the pixels."""
     path = Path(path)
     try:
-        with Image.open(path) as image:
+        with Image.open(io.BytesIO(data) if data is not None else path) as image:
             width, height = image.size
     except _DECODE_ERRORS as error:
         raise DataError(f"cannot read the image header ({error})", path=path,

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import hashlib
-import io
 import logging
 from collections import Counter
 from collections.abc import Iterator
@@ -11,10 +10,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from PIL import Image
 from tqdm import tqdm
 
-from g2a.data.images import load_pair
+from g2a.data.images import image_size, load_pair
 from g2a.data.layouts import FrameRef, csv_path, listed_csv, read_frame_list
 from g2a.data.spec import DatasetSpec, FrameList
 from g2a.data.store import write_frame_store
@@ -72,7 +70,6 @@ def _samples(
         for ref in refs:
             image_data = _read_bytes(ref.image)
             source.add(image_data)
-            sizes[_stored_size(image_data)] += 1
             label_data = None
             if ref.label is not None:
                 label_data = _read_bytes(ref.label)
@@ -83,26 +80,17 @@ def _samples(
             except DataError as error:
                 raise DataError(f"{error.message} (row {ref.row} of {listed_csv(spec, fl)})", path=error.path,
                                 fix=error.fix) from None
+            sizes[image_size(ref.image, data=image_data)] += 1  # a header load_pair has just read
             yield pair
             bar.update(1)
     warn_stretched(spec, fl, sizes)
-
-
-def _stored_size(data: bytes) -> tuple[int, int]:
-    """(H, W) from an image's header (its pixels are decoded once, by load_pair), (0, 0) if it has none."""
-    try:
-        with Image.open(io.BytesIO(data)) as image:
-            width, height = image.size
-    except (OSError, ValueError):  # load_pair names the file and the fix
-        return 0, 0
-    return height, width
 
 
 def warn_stretched(spec: DatasetSpec, fl: FrameList, sizes: Counter[tuple[int, int]]) -> None:
     """Warn where frames of another aspect ratio than the configured resolution's are stretched to it."""
     height, width = spec.resolution
     stretched = {size: n for size, n in sizes.items()
-                 if size[0] and abs(size[1] / size[0] - width / height) > 0.01 * width / height}
+                 if abs(size[1] / size[0] - width / height) > 0.01 * width / height}
     if not stretched:
         return
     shown = ", ".join(f"{n} at {w}x{h}" for (h, w), n in sorted(stretched.items(), key=lambda item: -item[1])[:3])
