@@ -394,6 +394,17 @@ def stage_rule_names(family: str, stages: int) -> list[str]:
     return [f"{family}_{i}" for i in range(first, stages + 1)]
 
 
+def stage_numbers_without_rules(stages: int) -> str:
+    """A regex of the stage numbers no stage rule has for `stages` heights: 0, a leading zero, or above `stages`
+    (a catch-all rule turns a target such as eval_N11.csv into an error naming the stages there are)."""
+    digits = str(stages)
+    above = ["[1-9]" + "[0-9]" * len(digits) + "[0-9]*"]  # more digits (no {n,}: Snakemake's patterns lack it)
+    for k, digit in enumerate(digits):  # as many digits: the same up to k, then a larger digit
+        if digit != "9":
+            above.append(f"{digits[:k]}[{int(digit) + 1}-9]" + "[0-9]" * (len(digits) - k - 1))
+    return "|".join(["0[0-9]*", *above])
+
+
 def expand_stage_patterns(overrides: Mapping[str, Any], stages: int, what: str, by_key: bool = False) -> dict[str, Any]:
     """Per-rule overrides (a profile's set-threads or set-resources) with each `<family>_*` entry given to
     every stage's rule of that family; other names are kept as they are.

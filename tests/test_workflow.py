@@ -176,6 +176,20 @@ def test_height_beyond_the_dataset_is_a_clear_error(tmp_path: Path) -> None:
     assert "so there is no stage N7" in result.stdout + result.stderr
 
 
+@pytest.mark.parametrize(("target", "message", "fix"), [
+    ("results/synth/eval_N99.csv", "so there is no stage N99", "eval_N1.csv … eval_N4.csv"),
+    ("results/synth/seeds/1/eval_N0.csv", "so there is no stage N0", "eval_N1.csv … eval_N4.csv"),
+    ("results/synth/eval_N03.csv", "no rule for eval_N03.csv", "Fix: ask for eval_N3.csv"),
+])
+def test_a_stage_no_rule_has_is_a_clear_error(tmp_path: Path, target: str, message: str, fix: str) -> None:
+    write_config(tmp_path)  # N99: beyond every data set's heights, so no stage rule has it; N0, N03: never rules
+    result = snakemake(tmp_path, "-n", target, check=False)
+    text = result.stdout + result.stderr
+    assert result.returncode != 0
+    assert message in text and fix in text, text[-3000:]
+    assert "MissingRuleException" not in text
+
+
 def test_slurm_profile_passes_a_dry_run(tmp_path: Path) -> None:
     write_config(tmp_path)
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}

@@ -17,6 +17,7 @@ from g2a.workflow import (
     expand_stage_patterns,
     freeze_config,
     pseudolabel_args,
+    stage_numbers_without_rules,
     stage_settings_dict,
     train_launcher,
 )
@@ -226,6 +227,8 @@ def test_every_rule_that_runs_g2a_has_a_code_param() -> None:
         for block in re.split(r"\n\s*rule\b", path.read_text())[1:]:
             name = re.search(r"[:\s]+(?:name:\s*)?f?\"?(\w+)", block).group(1)
             shell = block.split("shell:", 1)[-1]
+            if shell.strip() == '"exit 1"':  # no_such_stage: its input function stops the workflow first
+                continue
             assert "g2a " in shell or "{params.launcher} train" in shell, f"{path.name}: what does {name} run?"
             assert "source_hash(" in block, f"{path.name}: rule {name} runs g2a without a code param"
 
@@ -337,3 +340,11 @@ def test_a_rules_own_resources_go_over_its_patterns_key_by_key() -> None:
 def test_a_pattern_that_names_no_stage_rules_is_refused_with_the_option(key: str) -> None:
     with pytest.raises(ConfigError, match=re.escape(f"set-threads: '{key}' names no rules") + r".*use .*train_\*"):
         expand_stage_patterns({key: 8}, 4, "set-threads")
+
+
+@pytest.mark.parametrize("stages", [1, 4, 9, 10, 19, 99, 100, 123])
+def test_stage_numbers_without_rules_are_exactly_those_no_stage_rule_has(stages: int) -> None:
+    pattern = re.compile(stage_numbers_without_rules(stages))
+    for number in range(1500):
+        assert bool(pattern.fullmatch(str(number))) == (number == 0 or number > stages), number
+    assert pattern.fullmatch("03") and pattern.fullmatch("010")  # a leading zero names no rule either

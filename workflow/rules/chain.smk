@@ -117,3 +117,27 @@ for _i in range(1, MAX_STAGES + 1):
         shell:
             "g2a eval --config {params.config} --checkpoint {input.checkpoint} {params.targets} --model-name {params.model_name} "
             "--out {output} --threads {threads} --no-progress > {log} 2>&1"
+
+
+def no_such_stage(wildcards):
+    """Input of a target no stage rule makes (eval_N0.csv, eval_N11.csv of 10 heights): the error that says
+    which stages the chain has, in place of Snakemake's MissingRuleException."""
+    chain, stage = chain_of(wildcards), int(wildcards.stage)
+    chain.height(stage)  # raises where the chain has no such stage
+    raise ValueError(f"stage numbers have no leading zero: there is no rule for eval_N{wildcards.stage}.csv. "
+                     f"Fix: ask for eval_N{stage}.csv")
+
+
+rule no_such_stage:
+    """Never runs: its input function stops the workflow with a clear error before any job starts."""
+    input:
+        no_such_stage,
+    output:
+        "results/{dataset}/{eval_dir}eval_N{stage}.csv",
+    wildcard_constraints:
+        stage=stage_numbers_without_rules(MAX_STAGES),
+    log:
+        "results/{dataset}/logs/{eval_dir}eval_N{stage}.log",
+    localrule: True
+    shell:
+        "exit 1"

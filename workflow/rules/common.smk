@@ -16,6 +16,7 @@ from g2a.workflow import (
     freeze_config,
     prepare_params,
     pseudolabel_args,
+    stage_numbers_without_rules,
     synth_params,
     training_params,
     train_launcher,
