@@ -350,7 +350,7 @@ def register_plot(sub: argparse._SubParsersAction, add_config: AddConfig) -> Non
 
 
 def run_plot(args: argparse.Namespace) -> int:
-    from g2a.figures import plot_runs_vs_height, stamp_png
+    from g2a.figures import plot_runs_vs_height
     from g2a.io import atomic_path
     from g2a.paper import Runs
     from g2a.provenance import table_provenance
@@ -365,8 +365,8 @@ def run_plot(args: argparse.Namespace) -> int:
     table = summary_table(evals)
     provenance = table_provenance({"kind": "plot", "eval": args.eval}, list(evals.values()))
     write_table(Path(args.table), table, provenance)
-    stamp_png(plot_runs_vs_height([Runs(name, (path,)) for name, path in evals.items()], Path(args.plot)),
-              provenance)
+    plot_runs_vs_height([Runs(name, (path,)) for name, path in evals.items()], Path(args.plot),
+                        provenance=provenance)
     text = markdown_table(table)
     if args.markdown:
         with atomic_path(args.markdown) as tmp:

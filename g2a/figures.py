@@ -29,32 +29,22 @@ def _pyplot() -> Any:
     return plt
 
 
-def _save(figure: Any, out: Path) -> Path:
+def _save(figure: Any, out: Path, provenance: Mapping[str, str] | None = None) -> Path:
+    """Write the figure as PNG (atomically), with the provenance as its text chunk where one is given."""
+    import json
+
+    from g2a.provenance import PNG_PROVENANCE_KEY
+
+    metadata = {PNG_PROVENANCE_KEY: json.dumps(dict(provenance), sort_keys=True)} if provenance else {}
     figure.tight_layout()
     with atomic_path(out) as tmp:
-        figure.savefig(tmp, format="png")
+        figure.savefig(tmp, format="png", metadata=metadata)
     _pyplot().close(figure)
     return out
 
 
-def stamp_png(path: Path, provenance: Mapping[str, str]) -> Path:
-    """Add the provenance to a written PNG as a text chunk (lossless; the pixels are unchanged)."""
-    import json
-
-    from PIL import Image, PngImagePlugin
-
-    from g2a.provenance import PNG_PROVENANCE_KEY
-
-    info = PngImagePlugin.PngInfo()
-    info.add_text(PNG_PROVENANCE_KEY, json.dumps(dict(provenance), sort_keys=True))
-    with Image.open(path) as image:
-        image.load()
-        with atomic_path(path) as tmp:
-            image.save(tmp, format="PNG", pnginfo=info)
-    return path
-
-
-def plot_runs_vs_height(runs: Sequence[Runs], out: Path, title: str = "") -> Path:
+def plot_runs_vs_height(runs: Sequence[Runs], out: Path, title: str = "",
+                        provenance: Mapping[str, str] | None = None) -> Path:
     """One line per method: mean mIoU over seeds at each flight height, shaded by the seeds' (sample) std."""
     plt = _pyplot()
     figure, axis = plt.subplots(figsize=(6.5, 4.2), dpi=120)
@@ -70,10 +60,10 @@ def plot_runs_vs_height(runs: Sequence[Runs], out: Path, title: str = "") -> Pat
     axis.set(xlabel="flight height (m)", ylabel="mIoU", title=title)
     axis.grid(alpha=0.3)
     axis.legend(fontsize=8)
-    return _save(figure, out)
+    return _save(figure, out, provenance)
 
 
-def plot_adaptability(table: Sequence[Row], out: Path) -> Path:
+def plot_adaptability(table: Sequence[Row], out: Path, provenance: Mapping[str, str] | None = None) -> Path:
     """Paper Fig. 8: mean mIoU over heights 2..h_i against the maximum height h_i, a line per method."""
     plt = _pyplot()
     figure, axis = plt.subplots(figsize=(6.5, 4.2), dpi=120)
@@ -84,10 +74,11 @@ def plot_adaptability(table: Sequence[Row], out: Path) -> Path:
     axis.set(xlabel="maximum flight height h_i (m)", ylabel="mean mIoU over 2..h_i")
     axis.grid(alpha=0.3)
     axis.legend(fontsize=8)
-    return _save(figure, out)
+    return _save(figure, out, provenance)
 
 
-def plot_progression(table: Sequence[Row], heights: Mapping[str, float], out: Path) -> Path:
+def plot_progression(table: Sequence[Row], heights: Mapping[str, float], out: Path,
+                     provenance: Mapping[str, str] | None = None) -> Path:
     """Paper Fig. 9: mIoU of each N_i on every flight height; later stages drawn darker."""
     plt = _pyplot()
     figure, axis = plt.subplots(figsize=(6.5, 4.2), dpi=120)
@@ -99,7 +90,7 @@ def plot_progression(table: Sequence[Row], heights: Mapping[str, float], out: Pa
     axis.set(xlabel="flight height (m)", ylabel="mIoU")
     axis.grid(alpha=0.3)
     axis.legend(fontsize=7, ncol=2)
-    return _save(figure, out)
+    return _save(figure, out, provenance)
 
 
 def pick_frames(count: int, frames: int) -> list[int]:
@@ -111,7 +102,7 @@ def pick_frames(count: int, frames: int) -> list[int]:
 
 def qualitative_figure(models: Mapping[str, Path], stores: Sequence[tuple[str, Path]], palette: Sequence[Sequence[int]],
                        ignore_index: int, out: Path, frames_per_store: int = 1,
-                       device: torch.device | None = None) -> Path:
+                       device: torch.device | None = None, provenance: Mapping[str, str] | None = None) -> Path:
     """Paper Fig. 6/7: a row per frame (image, ground truth, each model's prediction), in the palette's colours."""
     import torch
 
@@ -148,4 +139,4 @@ def qualitative_figure(models: Mapping[str, Path], stores: Sequence[tuple[str, P
                 axis.set_title(columns[c], fontsize=8)
             if c == 0:
                 axis.set_ylabel(label, fontsize=8)
-    return _save(figure, out)
+    return _save(figure, out, provenance)

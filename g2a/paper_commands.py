@@ -129,15 +129,12 @@ def _provenance(args: argparse.Namespace) -> dict[str, str]:
 
 
 def run_paper(args: argparse.Namespace) -> int:
-    from g2a.figures import stamp_png
     from g2a.io import atomic_path
     from g2a.report import markdown_table, write_table
 
     check_kind_options(args, args.kind_option_defaults)
     if args.kind == "qualitative":
-        status = _qualitative(args)
-        stamp_png(Path(args.plot), _provenance(args))
-        return status
+        return _qualitative(args, _provenance(args))
     if args.kind == "index":
         return _index(args)
     table, plot = _TABLES[args.kind](args)
@@ -151,7 +148,7 @@ def run_paper(args: argparse.Namespace) -> int:
     if args.plot:
         if plot is None:
             raise G2AError(f"`g2a paper {args.kind}` makes no figure: leave out --plot")
-        stamp_png(plot(Path(args.plot)), provenance)
+        plot(Path(args.plot), provenance)
     print(text, end="")
     return 0
 
@@ -165,7 +162,7 @@ def _main(args: argparse.Namespace):
     if any(r["method"] == "Oracle" for r in table):
         for row in table:
             row["oracle_gap_closed"] = gap_closed(table, str(row["method"]), args.reference)
-    return table, lambda out: plot_runs_vs_height(runs, out)
+    return table, lambda out, provenance: plot_runs_vs_height(runs, out, provenance=provenance)
 
 
 def _generalisation(args: argparse.Namespace):
@@ -179,7 +176,8 @@ def _ablations(args: argparse.Namespace):
     from g2a.paper import ablation_table
 
     runs = _runs(args.run)
-    return ablation_table(runs, args.reference), lambda out: plot_runs_vs_height(runs, out, "ablations")
+    return ablation_table(runs, args.reference), lambda out, provenance: plot_runs_vs_height(
+        runs, out, "ablations", provenance)
 
 
 def _adaptability(args: argparse.Namespace):
@@ -193,7 +191,7 @@ def _adaptability(args: argparse.Namespace):
             raise G2AError(f"--curve {key!r} is not METHOD@HEIGHT=CSV")
         curves.setdefault(method, {})[float(height)] = Path(path)
     table = adaptability_table(curves)
-    return table, lambda out: plot_adaptability(table, out)
+    return table, lambda out, provenance: plot_adaptability(table, out, provenance)
 
 
 def _progression(args: argparse.Namespace):
@@ -204,7 +202,7 @@ def _progression(args: argparse.Namespace):
     table = progression_table(stages)
     scores = read_scores([stages[max(stages)]])
     heights = dict(zip(scores.sequences, scores.heights, strict=True))
-    return table, lambda out: plot_progression(table, heights, out)
+    return table, lambda out, provenance: plot_progression(table, heights, out, provenance)
 
 
 def _per_class(args: argparse.Namespace):
@@ -273,7 +271,7 @@ def _config_parts(args: argparse.Namespace) -> tuple[dict[int, str], dict[str, s
     return (sampling if len(sampling) > 1 else {}), without, against, plan.claim_numbers()
 
 
-def _qualitative(args: argparse.Namespace) -> int:
+def _qualitative(args: argparse.Namespace, provenance: dict[str, str]) -> int:
     from g2a.config import dataset_spec, load_config
     from g2a.figures import qualitative_figure
 
@@ -287,7 +285,8 @@ def _qualitative(args: argparse.Namespace) -> int:
     device = resolve_device(args.device or config.get("device", "auto"))
     models = {name: Path(p) for name, p in _pairs(args.model, "--model")}
     stores = [(label, Path(p)) for label, p in _pairs(args.store, "--store")]
-    qualitative_figure(models, stores, spec.palette, spec.ignore_index, Path(args.plot), args.frames, device)
+    qualitative_figure(models, stores, spec.palette, spec.ignore_index, Path(args.plot), args.frames, device,
+                       provenance)
     columns = ", ".join(["image", "ground truth", *models])
     print(f"wrote {args.plot}: {len(stores)} store(s) x {args.frames} frame(s), columns: {columns}")
     return 0

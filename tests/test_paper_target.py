@@ -5,6 +5,7 @@ with two seeds plans each seed's own runs. The numbers of tiny runs mean nothing
 from __future__ import annotations
 
 import csv
+import json
 import math
 from pathlib import Path
 
@@ -60,6 +61,9 @@ def test_every_table_and_figure_is_made(paper: Path) -> None:
     for name in ("miou_vs_height", "adaptability", "progression", "ablations", "qualitative"):
         with Image.open(paper / PAPER / f"{name}.png") as image:
             assert image.format == "PNG" and min(image.size) > 100
+            record = json.loads(image.text["g2a provenance"])  # written with the pixels, as trace reads it
+        kind = json.loads(record["config_json"])["kind"]
+        assert kind == ("main" if name == "miou_vs_height" else name) and json.loads(record["inputs_json"])
         assert f"]({name}.png)" in index
     assert config["paper"]["seeds"] == [0]
 
