@@ -19,7 +19,7 @@ import numpy as np
 
 from g2a.errors import ConfigError, DataError
 from g2a.metrics import rai
-from g2a.report import read_eval_csv
+from g2a.report import read_eval_csv, row_height
 
 Row = dict[str, object]
 
@@ -66,7 +66,7 @@ def read_scores(csvs: Sequence[Path]) -> Scores:
         if empty := [r["sequence"] for r in rows if not r["miou"]]:
             raise DataError(f"no mIoU for {', '.join(empty)}: not one of its frames has a labelled pixel", path=path,
                             fix="check that list's labels (g2a inspect), or give that height another eval list")
-        per_seed.append({r["sequence"]: (float(r["height"] or "nan"), float(r["miou"])) for r in rows})
+        per_seed.append({r["sequence"]: (row_height(r), float(r["miou"])) for r in rows})
     first = per_seed[0]
     for path, other in zip(csvs[1:], per_seed[1:], strict=True):
         if set(other) != set(first):
@@ -218,8 +218,8 @@ def per_class_table(evals: Mapping[str, Path], summary: Mapping[str, Any]) -> li
     split = ""
     for name, path in evals.items():
         rows = read_eval_csv(path)
-        test = [r for r in rows if not r["height"] or math.isnan(float(r["height"]))]
-        rows = test or [r for r in rows if r["height"] and not math.isnan(float(r["height"]))]
+        test = [r for r in rows if math.isnan(row_height(r))]  # as Scores.test and Scores.flight split them
+        rows = test or [r for r in rows if not math.isnan(row_height(r))]
         sequences = sorted(r["sequence"] for r in rows)
         if split and sequences != split:
             raise DataError(f"covers {sequences}, but the first eval CSV {next(iter(evals.values()))} covers {split}",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from collections.abc import Mapping
 from pathlib import Path
 
 from g2a.errors import DataError
@@ -22,6 +23,11 @@ def read_eval_csv(path: Path) -> list[dict[str, str]]:
         raise DataError("not an eval CSV (no sequence, height and miou rows)", path=path,
                         fix="give a CSV that `g2a eval` wrote, or delete it and let snakemake rebuild it")
     return rows
+
+
+def row_height(row: Mapping[str, str]) -> float:
+    """An eval CSV row's height: NaN for the random-height test sequence (its height cell empty or nan)."""
+    return float(row["height"] or "nan")
 
 
 def summary_table(evals: dict[str, Path]) -> list[dict[str, object]]:
