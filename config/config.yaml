@@ -41,6 +41,7 @@ datasets:
       frames_per_height: 200
       test_frames: 200
       resolution: [96, 160]   # rendered size (H, W)
+      # view_distance: 90   # metres: objects farther are not drawn, what is behind shows as sky (README, "Data")
       workers: 2          # processes of a standalone `g2a synth`; in the workflow `threads.synth` decides (any count
                           # writes the same bytes)
 

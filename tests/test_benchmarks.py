@@ -222,3 +222,14 @@ def test_same_results_names_the_first_cell_that_moved(tmp_path: Path) -> None:
                                     ["results/synth/eval_N1.csv", "results/synth/eval_N4.csv"])
     assert verdicts[0] == ("results/synth/eval_N1.csv", "same", "1 rows, every cell")
     assert verdicts[1] == ("results/synth/eval_N4.csv", "DIFFERS", "row 1 (uav03), miou: 0.512345 against 0.512346")
+
+
+def test_view_distance_compares_the_default_cull_with_a_far_one() -> None:
+    view = load("view_distance")
+    (same,) = view.compare(0, (24, 40), [1.0], [0], far=view.VIEW_DISTANCE)  # the same distance: no change
+    assert same["labels_changed"] == same["sky_in_place_of_objects"] == same["mean_abs_rgb"] == 0.0
+    (far,) = view.compare(0, (24, 40), [1.0], [0], far=600.0)
+    assert 0 < far["sky_in_place_of_objects"] <= far["labels_changed"] < 0.05
+    text = view.markdown([far], 600.0)
+    assert text.splitlines()[0].endswith("| s/frame at 90 m | s/frame at 600 m |")
+    assert text.splitlines()[2].startswith(f"| 1 m | {100 * far['labels_changed']:.2f} % |")

@@ -69,6 +69,9 @@ def test_options_from_config_and_replace() -> None:
         SynthOptions.from_config({"frames": 3})
     with pytest.raises(ConfigError, match="workers"):
         SynthOptions(workers=0)
+    assert SynthOptions.from_config({"view_distance": 600}).view_distance == 600.0
+    with pytest.raises(ConfigError, match="view_distance"):
+        SynthOptions(view_distance=0.0)
 
 
 # --- layout on disk -----------------------------------------------------------------------------------
@@ -299,6 +302,21 @@ def test_neighbouring_heights_look_alike() -> None:
     for i in range(len(HEIGHTS) - 5):
         assert agree[i, i + 1] > agree[i, i + 5] + 0.1
     assert adjacent.max() - adjacent.min() < 0.2  # no single step dominates the change
+
+
+def test_a_longer_view_distance_draws_far_objects_where_the_default_shows_sky() -> None:
+    from g2a.synth.render import VIEW_DISTANCE, Renderer
+
+    world = World(0, 0)
+    near, far = Renderer(world, *SMALL), Renderer(world, *SMALL, view_distance=4 * VIEW_DISTANCE)
+    changed = total = 0
+    for k in (0, 60, 120):
+        pose = route_pose(world.params, k, 1.0)
+        (_, near_label), (_, far_label) = (r.render(pose, np.random.default_rng(k)) for r in (near, far))
+        differ = near_label != far_label
+        assert (near_label[differ] == SKY).mean() > 0.8  # what the cull leaves out shows as sky
+        changed, total = changed + differ.sum(), total + differ.size
+    assert 0 < changed / total < 0.05  # far objects are small: a few pixels of the 1 m view
 
 
 @pytest.mark.parametrize("width", [4.0, 5.0, 6.5, 8.0])

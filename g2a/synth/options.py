@@ -7,8 +7,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from g2a.errors import ConfigError
+from g2a.synth.render import VIEW_DISTANCE
 
-_KEYS = ("seed", "frames_per_height", "test_frames", "resolution", "workers")
+_KEYS = ("seed", "frames_per_height", "test_frames", "resolution", "view_distance", "workers")
 
 
 @dataclass(frozen=True)
@@ -19,6 +20,7 @@ class SynthOptions:
     frames_per_height: int = 200
     test_frames: int = 200
     resolution: tuple[int, int] = (96, 160)  # (H, W) rendered
+    view_distance: float = VIEW_DISTANCE  # metres: objects farther are not drawn (what is behind shows as sky)
     workers: int = 1  # processes; the work is split over sequences (and chunks of frames)
 
     def __post_init__(self) -> None:
@@ -28,6 +30,7 @@ class SynthOptions:
             "frames_per_height": self.frames_per_height >= 1,
             "test_frames": self.test_frames >= 0,
             "resolution": height >= 8 and width >= 8,
+            "view_distance": self.view_distance > 0,
             "workers": self.workers >= 1,
         }
         for key, ok in checks.items():
@@ -47,6 +50,8 @@ class SynthOptions:
             if len(res) != 2:
                 raise ConfigError(f"synth.resolution is {d['resolution']!r}", fix="give [H, W]")
             kw["resolution"] = (res[0], res[1])
+        if "view_distance" in d:
+            kw["view_distance"] = float(d["view_distance"])
         return cls(**kw)
 
     def replace(self, **kw: Any) -> SynthOptions:

@@ -16,7 +16,10 @@ from g2a.synth.geometry import BOX, CYLINDER, EPS, FENCE_SLATS, Primitives, safe
 from g2a.synth.noise import sample
 from g2a.synth.world import World
 
-VIEW_DISTANCE = 90.0  # primitives farther than this are not drawn (haze hides them)
+# Primitives farther than this are not drawn, and what is behind them shows as sky. The haze does not hide
+# them (its 1 - 1/e distance is 120 to 170 m: 41 to 53 % at 90 m); the data's default keeps it (README, "Data";
+# benchmarks/view_distance.py measures what it changes).
+VIEW_DISTANCE = 90.0
 NEAR = 0.05
 UNSET = 255
 
@@ -74,8 +77,9 @@ class Rays:
 class Renderer:
     """Renders frames of one world at one resolution."""
 
-    def __init__(self, world: World, height: int, width: int) -> None:
+    def __init__(self, world: World, height: int, width: int, view_distance: float = VIEW_DISTANCE) -> None:
         self.world = world
+        self.view_distance = view_distance
         self.camera = Camera(height, width)
         p = world.params
         self.sun = np.asarray(p.sun)
@@ -114,12 +118,12 @@ class Renderer:
     # --- visibility -----------------------------------------------------------------------------------
     def _candidates(self, o: np.ndarray, yaw: float) -> tuple[Primitives, np.ndarray, np.ndarray, np.ndarray]:
         """Primitives near the camera, the indices of those in view (front to back) and their rectangles."""
-        prims, lo, hi = self.world.prims_between(o[0] - 3.0, o[0] + VIEW_DISTANCE)
+        prims, lo, hi = self.world.prims_between(o[0] - 3.0, o[0] + self.view_distance)
         if len(prims) == 0:
             return prims, np.zeros(0, np.int64), np.zeros((0, 4), np.int64), np.zeros(0)
         gap = np.maximum(np.maximum(lo - o, o - hi), 0.0)
         dist = np.sqrt((gap * gap).sum(axis=1))
-        near = np.nonzero(dist < VIEW_DISTANCE)[0]
+        near = np.nonzero(dist < self.view_distance)[0]
         rects, ok = self._screen_rects(o, yaw, lo[near], hi[near])
         keep = near[ok]
         rects = rects[ok]

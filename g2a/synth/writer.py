@@ -78,6 +78,7 @@ class Task:
     plan: SequencePlan
     start: int
     stop: int
+    view_distance: float
 
 
 def plan_sequences(spec: DatasetSpec, options: SynthOptions) -> list[SequencePlan]:
@@ -123,9 +124,9 @@ def _check_spec(spec: DatasetSpec) -> None:
 
 # --- rendering (runs in worker processes) -------------------------------------------------------------
 @functools.lru_cache(maxsize=2)
-def _renderer(seed: int, world_id: int, height: int, width: int) -> Renderer:
+def _renderer(seed: int, world_id: int, height: int, width: int, view_distance: float) -> Renderer:
     """One renderer (and its tile cache) per world and resolution, reused by a worker's tasks."""
-    return Renderer(World(seed, world_id), height, width)
+    return Renderer(World(seed, world_id), height, width, view_distance)
 
 
 def frame_rng(seed: int, plan: SequencePlan, k: int) -> np.random.Generator:
@@ -136,7 +137,7 @@ def frame_rng(seed: int, plan: SequencePlan, k: int) -> np.random.Generator:
 def render_task(task: Task) -> tuple[str, int, np.ndarray]:
     """Render and write the frames of a task; return (sequence, frames, class pixel counts)."""
     h, w = task.resolution
-    renderer = _renderer(task.seed, task.plan.world_id, h, w)
+    renderer = _renderer(task.seed, task.plan.world_id, h, w, task.view_distance)
     counts = np.zeros(NUM_CLASSES + 1, np.int64)
     out = Path(task.out)
     for k in range(task.start, task.stop):
@@ -156,7 +157,8 @@ def _tasks(plans: list[SequencePlan], options: SynthOptions, out: Path) -> list[
         for plan in plans:
             stop = min(start + CHUNK, len(plan.heights))
             if start < stop:
-                tasks.append(Task(options.seed, options.resolution, str(out), plan, start, stop))
+                tasks.append(Task(options.seed, options.resolution, str(out), plan, start, stop,
+                                  options.view_distance))
     return tasks
 
 
