@@ -182,24 +182,46 @@ def _check_same_network(provenance: dict[str, Any], model: ModelSettings, path: 
                               fix="retrain it with the current `model:` (snakemake does), or set `model:` to its")
 
 
+def _store_classes(config: dict, dataset: str, num_classes: int, store: Path) -> list[str]:
+    """The config's class names of the data set the frame stores were prepared for, checked against their
+    class count before training (the checkpoint records them)."""
+    from g2a.errors import StaleInputError
+
+    entry = (config.get("datasets") or {}).get(dataset)
+    if entry is None:
+        raise StaleInputError(f"frame store was prepared for data set {dataset!r}, which the config does not have",
+                              path=store, fix="give the config that prepared it (--config), or prepare the frame "
+                                              "stores again with this one (snakemake does)")
+    classes = [str(c) for c in entry.get("classes") or []]
+    if len(classes) != num_classes:
+        raise StaleInputError(f"frame store has {num_classes} classes, but the config's data set {dataset!r} "
+                              f"lists {len(classes)}: {classes}", path=store,
+                              fix="prepare the frame stores again with this config (snakemake reruns prepare when "
+                                  "`classes` change), or give the config that prepared them")
+    return classes
+
+
 def _train(args: argparse.Namespace, config: dict, settings: StageSettings, model: ModelSettings,
            device: torch.device, world: World) -> None:
     from g2a.models import check_compatible, load_checkpoint
     from g2a.train.inputs import LabelledSource, assemble, parse_producers
     from g2a.train.stage import StageJob, train_stage
 
-    assembled = assemble([LabelledSource.parse(s) for s in args.labelled], [Path(s) for s in args.unlabelled],
-                         parse_producers(args.producer))
-    dataset = config["datasets"].get(assembled.dataset, {})
+    sources = [LabelledSource.parse(s) for s in args.labelled]
+    assembled = assemble(sources, [Path(s) for s in args.unlabelled], parse_producers(args.producer))
+    classes = _store_classes(config, assembled.dataset, assembled.data.num_classes, sources[0].store)
     init_state = None
     from g2a.io import sha256_file
 
     if model.weights_file and Path(model.weights_file).is_file():  # an input (a missing one is build's error)
         assembled.inputs[str(model.weights_file)] = sha256_file(model.weights_file)
     if args.init:
+        if settings.init != "warm":  # the weights would not be loaded, yet the record would name them an input
+            raise ConfigError(f"--init {args.init} is given, but train.init is {settings.init!r}: the stage starts "
+                              "from new weights", fix="set train.init: warm (in --settings) or leave out --init")
         init_state, init_provenance = load_checkpoint(Path(args.init))
         check_compatible(init_provenance, num_classes=assembled.data.num_classes, dataset=assembled.dataset,
-                         classes=dataset.get("classes"), path=args.init)
+                         classes=classes, path=args.init)
         _check_same_network(init_provenance, model, args.init)
         assembled.inputs[str(args.init)] = sha256_file(args.init)
     out = Path(args.out)
@@ -208,8 +230,9 @@ def _train(args: argparse.Namespace, config: dict, settings: StageSettings, mode
         curve=Path(args.curve) if args.curve else out.with_suffix(".curve.csv"),
         state=Path(args.state) if args.state else out.parent / f".{out.name}.state",
         provenance={"stage": args.stage, "dataset": assembled.dataset, "num_classes": assembled.data.num_classes,
-                    "classes": list(dataset.get("classes", [])), "inputs": assembled.inputs},
+                    "classes": classes, "inputs": assembled.inputs},
         init_state=init_state,
+        init_path=Path(args.init) if args.init else None,
         progress=not args.no_progress,
     )
     train_stage(assembled.data, settings, model, job, device, world)

@@ -14,7 +14,8 @@ from torch import nn
 
 from g2a.augment import normalize, to_float
 from g2a.device import Precision, to_device
-from g2a.models import build_model, forward_padded, load_checkpoint
+from g2a.errors import ConfigError, StaleInputError
+from g2a.models import build_model, forward_padded, load_checkpoint, load_trained_state
 from g2a.train.settings import model_settings
 
 
@@ -26,11 +27,16 @@ def checkpoint_config(provenance: dict[str, Any]) -> dict[str, Any]:
 def model_from_checkpoint(path: Path, device: torch.device) -> tuple[nn.Module, dict[str, Any]]:
     """The eval-mode model stored in a g2a checkpoint, and the checkpoint's provenance."""
     state, provenance = load_checkpoint(path)
-    settings = model_settings(checkpoint_config(provenance).get("model"))
-    # the stored weights replace any initial weights: build without reading weights files again
-    model = build_model(int(provenance["num_classes"]), encoder=settings.encoder, encoder_weights=None,
-                        output_stride=settings.output_stride, decoder_channels=settings.decoder_channels)
-    model.load_state_dict(state)
+    try:  # the network its record names, as this g2a builds it
+        settings = model_settings(checkpoint_config(provenance).get("model"))
+        # the stored weights replace any initial weights: build without reading weights files again
+        model = build_model(int(provenance["num_classes"]), encoder=settings.encoder, encoder_weights=None,
+                            output_stride=settings.output_stride, decoder_channels=settings.decoder_channels)
+    except ConfigError as error:
+        raise StaleInputError(f"this g2a cannot build the network the checkpoint records: {error.message}",
+                              path=path, fix="retrain it with this g2a (delete it: snakemake retrains it), or use "
+                                             "the g2a version that made it") from None
+    load_trained_state(model, state, path)
     model = model.to(device).eval()
     return model, provenance
 

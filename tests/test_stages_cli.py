@@ -294,3 +294,59 @@ def test_a_warm_start_from_another_network_is_refused(tmp_path: Path, capsys: py
                  "--out", str(tmp_path / "N2.pt")]) == 2
     err = capsys.readouterr().err
     assert str(n1) in err and "decoder_channels 256 (model: 64)" in err and "Traceback" not in err
+
+
+def test_train_refuses_inputs_that_would_train_or_record_something_else(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """`STORE=` (no shard: the store's true labels), --init on a scratch stage (weights recorded, never loaded),
+    stores whose class count or data set the config no longer has: exit 2 before any iteration, file named."""
+    common, frames, n1 = _frames_and_ground_model(tmp_path, iterations=1)
+    config_path = Path(common[common.index("--config") + 1])
+    out = tmp_path / "N2.pt"
+    train = ["train", *common, "--stage", "N2", "--out", str(out),
+             "--settings", json.dumps({"unlabelled_loss": "none"})]
+    cases = [(["--labelled", f"{frames / 'uav02.h5'}="], "names no label shard"),
+             (["--labelled", str(frames / "car00.h5"), "--init", str(n1)], "train.init is 'scratch'")]
+    for extra, told in cases:
+        capsys.readouterr()
+        assert main([*train, *extra]) == 2
+        err = capsys.readouterr().err
+        assert told in err and "Traceback" not in err
+    config = yaml.safe_load(config_path.read_text())
+    def one_class_less(c: dict) -> None:
+        c["datasets"]["fixture"]["classes"].pop()
+        c["datasets"]["fixture"]["palette"].pop()
+
+    def renamed(c: dict) -> None:
+        c["datasets"]["renamed"] = c["datasets"].pop("fixture")
+
+    for edit, told in ((one_class_less, "frame store has 9 classes, but"), (renamed, "which the config does not")):
+        edited = json.loads(json.dumps(config))
+        edit(edited)
+        config_path.write_text(yaml.safe_dump(edited))
+        capsys.readouterr()
+        assert main([*train, "--labelled", str(frames / "car00.h5")]) == 2
+        err = capsys.readouterr().err
+        assert told in err and "car00.h5" in err and "Traceback" not in err
+    assert not out.exists() and not list(tmp_path.glob(".N2.pt.state*"))
+
+
+def test_a_checkpoint_this_g2a_cannot_rebuild_is_named_by_eval(tmp_path: Path,
+                                                              capsys: pytest.CaptureFixture[str]) -> None:
+    """A record naming a model option this g2a lacks, or weights that do not fit the network it names."""
+    from g2a.models import save_checkpoint
+
+    common, frames, n1 = _frames_and_ground_model(tmp_path, iterations=1)
+    state, provenance = load_checkpoint(n1)
+    recorded = json.loads(provenance["config_json"])
+    foreign = {**provenance, "config_json": json.dumps({**recorded, "model": {**recorded["model"], "width": 2}})}
+    missing = dict(state)
+    missing.pop(next(k for k in missing if k.endswith(".weight")))  # (BatchNorm fills a num_batches_tracked in)
+    for name, tensors, record, told in (("foreign.pt", state, foreign, "cannot build the network"),
+                                        ("missing.pt", missing, provenance, "weights do not fit this network")):
+        save_checkpoint(tmp_path / name, tensors, record)
+        capsys.readouterr()
+        assert main(["eval", *common, "--checkpoint", str(tmp_path / name), "--target",
+                     f"uav02:2:{frames / 'uav02.h5'}", "--out", str(tmp_path / "e.csv")]) == 2
+        err = capsys.readouterr().err
+        assert told in err and name in err and "Traceback" not in err

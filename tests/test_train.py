@@ -17,6 +17,7 @@ from g2a.train.pools import EpochSampler, LabelledPool, UnlabelledPool
 from g2a.train.schedule import ema_decay, mixview_weight, poly_lr, unlabelled_loss_weight
 from g2a.train.settings import ModelSettings, StageSettings, stage_settings
 from g2a.train.stage import StageData, StageJob, train_stage
+from g2a.train.state import set_aside_path
 
 CPU = torch.device("cpu")
 
@@ -207,6 +208,9 @@ def test_a_state_of_other_training_code_or_settings_is_not_resumed(tmp_path: Pat
     assert "ignoring training state" in out and "resuming" not in out
     assert ("trained on cuda, this run trains on cpu" in out) == (change == "device")
     assert len(crashed.curve.read_text().splitlines()) == 2 and crashed.checkpoint.is_file()
+    kept = torch.load(set_aside_path(crashed.state), map_location="cpu", weights_only=True)  # not overwritten
+    assert kept["key"] == key and kept["iteration"] >= 1  # the crashed run's progress, whole
+    assert not crashed.state.exists()
 
 
 @pytest.mark.parametrize("teacher", ["online", "ema"])
@@ -241,10 +245,10 @@ def test_mixview_labels_come_from_the_chosen_predictor(tmp_path: Path, monkeypat
 def test_unreadable_state_is_not_resumed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     torch.set_num_threads(1)
     job = _job(tmp_path, "n")
-    job.state.write_bytes(b"not a state")
+    job.state.write_bytes(b"not a state")  # or a file --state named by mistake: kept, not overwritten
     train_stage(_data(), StageSettings(**{**SETTINGS, "iterations": 2}), MODEL, job, CPU)
     assert "ignoring unreadable training state" in capsys.readouterr().out
-    assert job.checkpoint.is_file()
+    assert job.checkpoint.is_file() and set_aside_path(job.state).read_bytes() == b"not a state"
 
 
 def test_supervised_only_stage_learns_a_fixed_batch(tmp_path: Path) -> None:

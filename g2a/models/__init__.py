@@ -13,6 +13,7 @@ from g2a.models.checkpoint import (
     checkpoint_hash,
     checkpoint_provenance,
     load_checkpoint,
+    load_trained_state,
     read_weights_file,
     save_checkpoint,
 )
@@ -26,6 +27,7 @@ __all__ = [
     "checkpoint_provenance",
     "forward_padded",
     "load_checkpoint",
+    "load_trained_state",
     "load_weights",
     "read_weights_file",
     "required_multiple",

@@ -241,3 +241,14 @@ def check_compatible(provenance: Mapping[str, Any], num_classes: int, dataset: s
             fix="delete this checkpoint (and what was made from it) so that it is retrained for this "
                 "data set",
         )
+
+
+def load_trained_state(model: torch.nn.Module, state: Mapping[str, torch.Tensor], path: str | Path) -> None:
+    """Load a checkpoint's weights into `model`; StaleInputError naming the checkpoint where they do not fit
+    (another network than its record says, or than the one it is to start)."""
+    try:
+        model.load_state_dict(state)
+    except RuntimeError as error:
+        detail = " ".join(str(error).split())[:300]
+        raise StaleInputError(f"the checkpoint's weights do not fit this network ({detail})", path=path,
+                              fix="retrain it with this g2a and `model:` (delete it: snakemake retrains it)") from None

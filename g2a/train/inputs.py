@@ -26,7 +26,10 @@ class LabelledSource:
     @classmethod
     def parse(cls, text: str) -> LabelledSource:
         """'STORE' (ground truth) or 'STORE=SHARD' (pseudo-labels)."""
-        store, _, shard = text.partition("=")
+        store, sep, shard = text.partition("=")
+        if not store or (sep and not shard):  # 'STORE=' would train on the store's own (true) labels
+            raise G2AError(f"--labelled {text!r} names no {'frame store' if not store else 'label shard'}",
+                           fix="give STORE (its own labels) or STORE=SHARD (the shard's pseudo-labels)")
         return cls(Path(store), Path(shard) if shard else None)
 
 

@@ -44,7 +44,7 @@ from g2a.errors import ConfigError
 from g2a.io import sha256_text
 from g2a.losses import cross_entropy
 from g2a.mixview import apply_mask, class_mix_mask, mixview
-from g2a.models import build_model, checkpoint_provenance, forward_padded, save_checkpoint
+from g2a.models import build_model, checkpoint_provenance, forward_padded, load_trained_state, save_checkpoint
 from g2a.provenance import source_hash
 from g2a.train.curve import LOG_EVERY, write_curve
 from g2a.train.pools import EpochSampler, LabelledPool, UnlabelledPool
@@ -72,6 +72,7 @@ class StageJob:
     state: Path  # resumable state, outside the declared outputs
     provenance: dict[str, Any] = field(default_factory=dict)  # dataset, classes, stage, config, inputs
     init_state: dict[str, torch.Tensor] | None = None  # warm start (N_{i-1}'s weights)
+    init_path: Path | None = None  # the checkpoint init_state was read from
     progress: bool = True
 
 
@@ -168,7 +169,7 @@ def _new_run(data: StageData, settings: StageSettings, model_settings: ModelSett
             raise ConfigError("train.init is warm but no checkpoint to start from was given",
                               fix="pass --init with the previous stage's checkpoint (the workflow does), or set "
                                   "train.init: scratch (`g2a train --index 1` trains N_1 from scratch)")
-        model.load_state_dict(job.init_state)
+        load_trained_state(model, job.init_state, job.init_path or "the checkpoint to start from")
     model = model.to(device).train()
     teacher = None
     if settings.uses_teacher:

@@ -53,22 +53,25 @@ def save_state(path: Path, key: str, run: _Run, ranks: list[dict[str, Any]] | No
 
 
 def load_state(path: Path, key: str, run: _Run) -> bool:
-    """Restore `run` from `path` if it holds a state of the same run key; False if there is none."""
+    """Restore `run` from `path` if it holds a state of the same run key; False if there is none.
+
+    A state this run cannot resume is moved aside to `<path>.previous` (the main process does), not left to
+    be overwritten: it may be hours of another code's or setting's progress, or a file `--state` named by
+    mistake.
+    """
     if not path.is_file():
         return False
     try:
         state = torch.load(path, map_location="cpu", weights_only=True)
     except (OSError, RuntimeError, EOFError, ValueError, pickle.UnpicklingError) as error:
-        print(f"ignoring unreadable training state {path} ({type(error).__name__}); starting over")
-        return False
-    if state.get("key") != key or len(state.get("ranks", [])) != run.world.size:
-        print(f"ignoring training state {path}: it belongs to another configuration, inputs or training code; "
-              "starting over")
-        return False
+        return _set_aside(path, run, f"ignoring unreadable training state {path} ({type(error).__name__})")
+    if not isinstance(state, dict) or state.get("key") != key or len(state.get("ranks", [])) != run.world.size:
+        return _set_aside(path, run, f"ignoring training state {path}: it belongs to another configuration, "
+                                     "inputs or training code")
     if state["device_type"] != run.device.type:
-        print(f"ignoring training state {path}: it was trained on {state['device_type']}, this run trains on "
-              f"{run.device.type}, and a checkpoint records one device and precision; starting over")
-        return False
+        return _set_aside(path, run, f"ignoring training state {path}: it was trained on {state['device_type']}, "
+                                     f"this run trains on {run.device.type}, and a checkpoint records one device "
+                                     "and precision")
     run.model.load_state_dict(state["model"])
     run.optimizer.load_state_dict(state["optimizer"])
     if run.scaler is not None and state["scaler"] is not None:
@@ -85,6 +88,20 @@ def load_state(path: Path, key: str, run: _Run) -> bool:
     run.window = [tuple(losses) for losses in state.get("window", [])]
     run.seconds_before, run.attempt = float(state["seconds"]), int(state["attempt"]) + 1
     return True
+
+
+def set_aside_path(path: Path) -> Path:
+    """Where a state that could not be resumed is kept (one: the latest such state)."""
+    return path.with_name(path.name + ".previous")
+
+
+def _set_aside(path: Path, run: _Run, why: str) -> bool:
+    """Move a state that cannot be resumed out of the way (main process), say so, and start over: False."""
+    if run.world.is_main:
+        aside = set_aside_path(path)
+        path.replace(aside)
+        print(f"{why}; moved it to {aside}; starting over")
+    return False
 
 
 def _restore_rng(run: _Run, saved: dict[str, Any]) -> None:
