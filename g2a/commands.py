@@ -327,8 +327,9 @@ def run_eval(args: argparse.Namespace) -> int:
     checkpoint = Path(args.checkpoint)
     options = config.get("eval", {})
     precision = resolve_precision(options.get("amp"), device, key="eval.amp")
+    dataset_classes = {name: entry.get("classes") or [] for name, entry in (config.get("datasets") or {}).items()}
     rows = evaluate(checkpoint, targets, device=device, batch_size=options.get("batch_size", 32),
-                    precision=precision, progress=not args.no_progress)
+                    precision=precision, progress=not args.no_progress, dataset_classes=dataset_classes)
     write_eval_csv(Path(args.out), rows, checkpoint, args.model_name or checkpoint.stem, targets, precision)
     for row in rows:
         print(f"{row['sequence']:>10}  {row['height']:>5}  mIoU {row['miou']:.4f}")
@@ -346,11 +347,16 @@ def register_eval_shards(sub: argparse._SubParsersAction, add_config: AddConfig)
 
 
 def run_eval_shards(args: argparse.Namespace) -> int:
-    from g2a.evaluate import evaluate_shard, pseudolabel_quality_table, write_shard_quality_csv
+    from g2a.evaluate import SHARD_NAME, evaluate_shard, pseudolabel_quality_table, write_shard_quality_csv
     from g2a.io import atomic_path
     from g2a.report import markdown_table
 
     classes, shards = _spec(args).classes, [Path(shard) for shard in args.shard]
+    if args.markdown:  # the walk of a chain's labels reads the stages from the names: check them before the work
+        for shard in shards:
+            if not SHARD_NAME.fullmatch(shard.stem):
+                raise G2AError("--markdown walks a chain's shards by their names, X<i>_by_N<j>.h5, and this one "
+                               "is not named so", path=shard, fix="leave out --markdown, or give a chain's shards")
     rows = [evaluate_shard(shard, classes) for shard in shards]
     write_shard_quality_csv(Path(args.out), rows, shards)
     for row in rows:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -16,7 +16,7 @@ import torch
 from tqdm import tqdm
 
 from g2a.data.shard import check_shard_matches, read_label_shard
-from g2a.data.store import read_frame_store
+from g2a.data.store import read_frame_store, store_attrs
 from g2a.device import Precision
 from g2a.errors import DataError
 from g2a.inference import model_from_checkpoint, predict_batches
@@ -36,19 +36,26 @@ class EvalTarget:
 
 
 def evaluate(checkpoint: Path, targets: list[EvalTarget], *, device: torch.device, batch_size: int = 32,
-             precision: Precision | None = None, progress: bool = True) -> list[dict[str, Any]]:
-    """A row per target: height, frames, mIoU, pixel accuracy and IoU per class (`precision`: default fp32)."""
+             precision: Precision | None = None, progress: bool = True,
+             dataset_classes: Mapping[str, Sequence[str]] | None = None) -> list[dict[str, Any]]:
+    """A row per target: height, frames, mIoU, pixel accuracy and IoU per class (`precision`: default fp32).
+
+    Every target is checked before the first is evaluated: labelled, of the checkpoint's data set and class
+    count (and, with `dataset_classes`, the config's class names of that data set, by name).
+    """
     precision = precision or Precision(None, device.type)
     model, provenance = model_from_checkpoint(checkpoint, device)
     classes = list(provenance["classes"])
+    for target in targets:
+        attrs = store_attrs(target.store)
+        if not attrs["labelled"]:
+            raise DataError("frame store has no labels to evaluate against", path=target.store,
+                            fix="evaluate on labelled frames (a flight height's test list or the test sequence)")
+        check_compatible(provenance, num_classes=int(attrs["num_classes"]), dataset=str(attrs["dataset"]),
+                         classes=(dataset_classes or {}).get(str(attrs["dataset"])), path=checkpoint)
     rows = []
     for target in tqdm(targets, desc=f"eval {checkpoint.stem}", unit="seq", disable=not progress):
         frames = read_frame_store(target.store)
-        if frames.labels is None:
-            raise DataError("frame store has no labels to evaluate against", path=target.store,
-                            fix="evaluate on labelled frames (a flight height's test list or the test sequence)")
-        check_compatible(provenance, num_classes=int(frames.attrs["num_classes"]),
-                         dataset=str(frames.attrs["dataset"]), path=checkpoint)
         matrix = ConfusionMatrix(len(classes), int(frames.attrs["ignore_index"]))
         start = 0
         for predicted, _ in predict_batches(model, frames.images, batch_size, device, precision=precision):
@@ -118,9 +125,10 @@ def evaluate_shard(path: Path, classes: Sequence[str]) -> dict[str, Any]:
     """
     shard = read_label_shard(path)
     store = Path(str(shard.attrs.get("frame_store", "")))
-    if not store.is_file():
-        raise DataError(f"the frame store it labels, {store}, is missing", path=path,
-                        fix="rebuild it with the workflow (or g2a prepare), or delete the shard")
+    if not store.is_file():  # a relative path is from the folder the pseudolabel job ran in
+        raise DataError(f"the frame store it labels, {store}, is not found from {Path.cwd()}", path=path,
+                        fix="run from the folder the workflow ran in (the shard names the store as its job did), "
+                            "or rebuild the store with the workflow (g2a prepare)")
     frames = read_frame_store(store)
     check_shard_matches(shard, path, frames.attrs)
     if frames.labels is None:

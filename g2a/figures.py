@@ -107,11 +107,14 @@ def qualitative_figure(models: Mapping[str, Path], stores: Sequence[tuple[str, P
     import torch
 
     from g2a.inference import model_from_checkpoint, predict_batches
+    from g2a.models import check_compatible
 
     device = device or torch.device("cpu")
     rows: list[tuple[str, np.ndarray, np.ndarray]] = []
+    attrs = []
     for label, path in stores:
         store = read_frame_store(path)
+        attrs.append(store.attrs)
         if store.labels is None:
             raise DataError("frame store has no labels, and the qualitative figure shows the ground truth",
                             path=path, fix="draw it from labelled evaluation frames")
@@ -120,7 +123,10 @@ def qualitative_figure(models: Mapping[str, Path], stores: Sequence[tuple[str, P
     images = np.stack([r[1] for r in rows])
     predictions = {}
     for name, checkpoint in models.items():
-        model, _ = model_from_checkpoint(checkpoint, device)
+        model, provenance = model_from_checkpoint(checkpoint, device)
+        for store_attrs in attrs:  # a model of another data set would colour its classes with this palette
+            check_compatible(provenance, num_classes=int(store_attrs["num_classes"]),
+                             dataset=str(store_attrs["dataset"]), path=checkpoint)
         predictions[name] = np.concatenate([labels for labels, _ in predict_batches(model, images, 16, device)])
     columns = ["image", "ground truth", *models]
     plt = _pyplot()

@@ -11,17 +11,35 @@ from pathlib import Path
 from g2a.errors import DataError
 from g2a.io import atomic_path
 
+_EVAL_TEXT_COLUMNS = ("model", "sequence")  # every other column of an eval CSV is a number (empty: none)
+
 
 def read_eval_csv(path: Path) -> list[dict[str, str]]:
-    """Rows of an eval CSV (its `#` provenance line skipped)."""
+    """Rows of an eval CSV (its `#` provenance line skipped), every cell checked: a damaged or foreign file is
+    one DataError naming it."""
+    damaged = "delete it and let snakemake rebuild it (g2a eval writes it)"
     try:
         with open(path, newline="") as handle:
             rows = list(csv.DictReader(line for line in handle if not line.startswith("#")))
     except FileNotFoundError:
         raise DataError("no such eval CSV", path=path, fix="build it first: snakemake writes it (g2a eval)") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        raise DataError(f"cannot read it as an eval CSV ({type(error).__name__})", path=path,
+                        fix=f"give a CSV that `g2a eval` wrote, or {damaged}") from None
     if not rows or not {"sequence", "height", "miou"} <= set(rows[0]):
         raise DataError("not an eval CSV (no sequence, height and miou rows)", path=path,
                         fix="give a CSV that `g2a eval` wrote, or delete it and let snakemake rebuild it")
+    for number, row in enumerate(rows, start=2):  # line numbers below the header
+        if None in row or None in row.values():
+            raise DataError(f"row {number} has {'more' if None in row else 'fewer'} cells than the header: the file "
+                            "is truncated or damaged", path=path, fix=damaged)
+        for key, value in row.items():
+            if key not in _EVAL_TEXT_COLUMNS and value:
+                try:
+                    float(value)
+                except ValueError:
+                    raise DataError(f"row {number}: {key} is {value!r}, not a number", path=path, fix=damaged) \
+                        from None
     return rows
 
 

@@ -40,7 +40,8 @@ def read_record(path: Path) -> Record:
         raise G2AError("file not found", path=path)
     try:
         return _read_record(path)
-    except (OSError, UnicodeDecodeError, ValueError, KeyError) as error:  # json's errors are ValueErrors
+    except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as error:  # json's: ValueErrors;
+        # TypeError: a record that is JSON but not an object
         raise G2AError(f"cannot read its provenance ({type(error).__name__}: {error})", path=path,
                        fix="it is damaged or not a g2a output: delete it and let snakemake rebuild it") from None
 
@@ -104,6 +105,12 @@ def current_hash(path: Path, verify: bool = False) -> str | None:
     return sha256_arrays([read_label_shard(path).labels])
 
 
+def _reason(error: Exception) -> str:
+    """One line of why a file could not be read."""
+    text = error.message if isinstance(error, G2AError) else f"{type(error).__name__}: {error}"
+    return " ".join(text.split())[:200]
+
+
 def trace(path: Path, indent: int = 0, seen: set[Path] | None = None, verify: bool = False) -> list[str]:
     """Lines describing `path` and, indented below it, each of its inputs in turn (`verify`: HDF5 inputs'
     content hashes recomputed from their arrays, a corrupted store or shard shown as CHANGED)."""
@@ -118,7 +125,11 @@ def trace(path: Path, indent: int = 0, seen: set[Path] | None = None, verify: bo
     seen.add(path)
     for input_path, recorded in record.inputs.items():
         source = Path(input_path)
-        now = current_hash(source, verify)
+        try:
+            now = current_hash(source, verify)
+        except (OSError, G2AError) as error:  # a damaged HDF5 input (h5py's OSError; --verify: DataError)
+            lines.append(f"{pad}  {source}  [CHANGED since: now unreadable ({_reason(error)})]")
+            continue
         if now is None:
             lines.append(f"{pad}  {source}  [missing now]")
             continue

@@ -143,13 +143,22 @@ def test_cli_takes_claim_4s_parts_from_the_config_for_the_ablations_given(tmp_pa
 @pytest.mark.parametrize(("text", "message"), [
     (None, "no such eval CSV"),
     ("a,b\n1,2\n", "not an eval CSV"),  # a CSV, but not one `g2a eval` wrote
+    ("model,sequence,height,miou\nN1,uav02,2,0.5\nN1,uav03,3\n", "row 3 has fewer cells than the header"),
+    ("model,sequence,height,miou\nN1,uav02,2,0.5,9\n", "row 2 has more cells than the header"),
+    ("model,sequence,height,miou\nN1,uav02,2,n/a\n", "row 2: miou is 'n/a', not a number"),
+    (b"\x89PNG\r\n\x1a\n\xff\xfe", "cannot read it as an eval CSV (UnicodeDecodeError)"),  # a figure given
+    ("dir", "cannot read it as an eval CSV (IsADirectoryError)"),
 ])
-def test_a_missing_or_foreign_eval_csv_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str],
-                                                text: str | None, message: str) -> None:
+def test_a_missing_foreign_or_damaged_eval_csv_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                        text: str | bytes | None, message: str) -> None:
     from g2a.cli import main
 
     bad = tmp_path / "ours.csv"
-    if text is not None:
+    if text == "dir":
+        bad.mkdir()
+    elif isinstance(text, bytes):
+        bad.write_bytes(text)
+    elif text is not None:
         bad.write_text(text)
     go = write_eval(tmp_path / "go.csv", GO)
     assert main(["paper", "claims", "--run", f"Ground-only={go}", "--run", f"Ours={bad}"]) == 2

@@ -91,6 +91,14 @@ def test_the_cli_writes_rows_with_provenance_and_a_table_per_height(tmp_path: Pa
     assert main(["provenance", str(out)]) == 0  # the shards as recorded are the shards on disk
     traced = capsys.readouterr().out
     assert all(str(s) in traced for s in shards) and "CHANGED" not in traced and "missing" not in traced
+    renamed = tmp_path / "labels_of_uav02.h5"  # not a chain's name: the table cannot say its stage
+    renamed.write_bytes(shards[0].read_bytes())
+    out.unlink()
+    capsys.readouterr()
+    assert main([*args, "--shard", str(shards[0]), "--shard", str(renamed)]) == 2
+    err = capsys.readouterr().err
+    assert "labels_of_uav02.h5" in err and "X<i>_by_N<j>.h5" in err and "Traceback" not in err
+    assert not out.exists()  # refused before any work
 
 
 def test_a_shard_of_another_store_or_of_unlabelled_frames_is_refused(tmp_path: Path) -> None:
@@ -102,8 +110,9 @@ def test_a_shard_of_another_store_or_of_unlabelled_frames_is_refused(tmp_path: P
         evaluate_shard(stale, [f"c{k}" for k in range(9)])
     missing = write_label_shard(tmp_path / "X3_by_N2.h5", labels, {
         "frame_store": str(tmp_path / "gone.h5"), "height": 3.0, "frame_store_sha256": "0" * 64})
-    with pytest.raises(DataError, match="gone.h5"):
+    with pytest.raises(DataError, match="gone.h5") as refused:
         evaluate_shard(missing, [f"c{k}" for k in range(9)])
+    assert "delete" not in str(refused.value)  # the shard may be sound: run from the workflow's folder
 
     _, airs_frames = _prepared(tmp_path / "airs", layout="airs")
     unlabelled = airs_frames / "uav02.h5"

@@ -156,7 +156,9 @@ def test_provenance_of_a_damaged_file_is_one_line(tmp_path: Path, capsys: pytest
     truncated.write_bytes(b"\x89HDF\r\n\x1a\n" + b"\0" * 40)
     bad_csv = tmp_path / "eval.csv"
     bad_csv.write_text("# g2a provenance: {not json\nmodel,miou\n")
-    for path in (truncated, bad_csv):
+    list_csv = tmp_path / "list.csv"  # JSON, but not an object
+    list_csv.write_text("# g2a provenance: []\nmodel,miou\n")
+    for path in (truncated, bad_csv, list_csv):
         capsys.readouterr()
         assert main(["provenance", str(path)]) == 2
         err = capsys.readouterr().err
@@ -350,3 +352,44 @@ def test_a_checkpoint_this_g2a_cannot_rebuild_is_named_by_eval(tmp_path: Path,
                      f"uav02:2:{frames / 'uav02.h5'}", "--out", str(tmp_path / "e.csv")]) == 2
         err = capsys.readouterr().err
         assert told in err and name in err and "Traceback" not in err
+
+
+def test_provenance_shows_a_damaged_input_and_goes_on(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """An input store truncated since: a CHANGED line naming it unreadable, the rest of the trace, exit 0."""
+    _, frames, n1 = _frames_and_ground_model(tmp_path, iterations=1)
+    store = frames / "car00.h5"
+    store.write_bytes(store.read_bytes()[:100])
+    for verify in ([], ["--verify"]):
+        capsys.readouterr()
+        _run("provenance", *verify, str(n1))
+        out = capsys.readouterr().out
+        assert f"{store}  [CHANGED since: now unreadable (" in out and out.startswith(str(n1))
+
+
+def test_eval_checks_every_target_before_it_predicts_any(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """An unlabelled last target, or config class names that differ from the checkpoint's: exit 2 before the
+    first prediction (not after the earlier targets' work)."""
+    import g2a.evaluate
+
+    common, frames, n1 = _frames_and_ground_model(tmp_path, iterations=1)
+    predicted = []
+    monkeypatch.setattr(g2a.evaluate, "predict_batches", lambda *a, **k: predicted.append(a) or iter(()))
+    unlabelled = tmp_path / "unlabelled.h5"
+    from g2a.data.store import read_frame_store, write_frame_store_arrays
+
+    store = read_frame_store(frames / "uav02.h5")
+    write_frame_store_arrays(unlabelled, store.images, None, store.frames,
+                             {**store.attrs, "labelled": False, "list": "unlabelled"})
+    eval_ = ["eval", *common, "--checkpoint", str(n1), "--out", str(tmp_path / "e.csv"),
+             "--target", f"uav02:2:{frames / 'uav02.h5'}"]
+    assert main([*eval_, "--target", f"u:3:{unlabelled}"]) == 2
+    assert "no labels to evaluate against" in capsys.readouterr().err
+    config_path = Path(common[common.index("--config") + 1])
+    config = yaml.safe_load(config_path.read_text())
+    config["datasets"]["fixture"]["classes"][0] = "Tree"
+    config_path.write_text(yaml.safe_dump(config))
+    assert main(eval_) == 2
+    err = capsys.readouterr().err
+    assert str(n1) in err and "instead of ['Tree'," in err
+    assert predicted == [] and not (tmp_path / "e.csv").exists()
