@@ -43,6 +43,10 @@ def run_synth(args: argparse.Namespace) -> int:
     from g2a.synth import SynthOptions, generate
 
     spec = _spec(args)
+    if "synth" not in spec.extra and not args.root:  # its root holds real data (or will): not ours to replace
+        raise ConfigError(f"data set {spec.name!r} has no synth: block, so its root {spec.root} is for data of its "
+                          "own, not for the generator", fix="generate a data set with a synth: block (the default: "
+                          "--dataset synth), or give --root for a folder of its own")
     options = SynthOptions.from_config(spec.extra.get("synth", {}))
     overrides = {"seed": args.seed, "frames_per_height": args.frames, "test_frames": args.test_frames,
                  "workers": args.workers}
@@ -133,8 +137,8 @@ def register_train(sub: argparse._SubParsersAction, add_config: AddConfig) -> No
     p.add_argument("--init", help="checkpoint to start from (with train.init: warm)")
     p.add_argument("--settings", default="{}", help="JSON overrides of the train settings (applied last)")
     p.add_argument("--out", required=True, help="checkpoint to write")
-    p.add_argument("--curve", help="training-curve CSV (default: <out>.curve.csv)")
-    p.add_argument("--state", help="resumable state file (default: <out>.state beside it)")
+    p.add_argument("--curve", help="training-curve CSV (default: beside --out, N2.pt -> N2.curve.csv)")
+    p.add_argument("--state", help="resumable state file (default: beside --out, N2.pt -> .N2.pt.state)")
     _add_runtime(p)
     p.set_defaults(func=run_train)
 

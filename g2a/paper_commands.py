@@ -24,9 +24,9 @@ KIND_OPTIONS = {
     "adaptability": {"curve"} | TABLE_OUTPUTS,
     "progression": {"stage"} | TABLE_OUTPUTS,
     "per-class": {"eval", "shares"} | TABLE_OUTPUTS,
-    "claims": {"run", "ablation", "interval", "without", "against", "parts_from_config", "paper", "dataset"}
-    | TABLE_OUTPUTS,
-    "qualitative": {"model", "store", "dataset", "frames", "threads", "device", "plot"},
+    "claims": {"run", "ablation", "interval", "without", "against", "parts_from_config", "paper", "dataset",
+               "config"} | TABLE_OUTPUTS,
+    "qualitative": {"config", "model", "store", "dataset", "frames", "threads", "device", "plot"},
     "index": {"section", "markdown"},
 }
 

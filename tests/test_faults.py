@@ -404,6 +404,30 @@ def test_each_train_section_is_checked_as_the_jobs_it_configures_would_build_it(
         check_config({**base, "baselines": {**base.get("baselines", {}), "train": {"lr": 0}}})
 
 
+def test_a_synthetic_test_list_with_no_test_frames_is_refused_and_a_numbered_gpu_accepted() -> None:
+    """test_frames: 0 renders no test list for the data set's test: to prepare; device cuda:1 is what
+    resolve_device's own messages offer."""
+    base = base_config()
+    synth = {**base["datasets"]["synth"]["synth"], "test_frames": 0}
+    with pytest.raises(ConfigError, match=r"datasets\.synth\.synth\.test_frames: 0 renders no test sequence"):
+        check_config({**base, "datasets": _datasets_with(synth=synth)})
+    check_config({**base, "datasets": _datasets_with(synth=synth, test=None)})
+    assert validate({**base_config(), "device": "cuda:1"})["device"] == "cuda:1"
+    with pytest.raises(ConfigError, match="invalid config key device"):
+        validate({**base_config(), "device": "gpu"})
+
+
+def test_synth_refuses_the_root_of_a_data_set_of_its_own(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    config = base_config()
+    config["datasets"]["mine"] = {**config["datasets"]["synth"], "root": str(tmp_path / "mine")}
+    del config["datasets"]["mine"]["synth"]
+    path = tmp_path / "config.yaml"
+    path.write_text(yaml.safe_dump(config))
+    status = main(["synth", "--config", str(path), "--dataset", "mine", "--force"])
+    refused(status, capsys.readouterr().err, "'mine' has no synth: block", "--root")
+    assert not (tmp_path / "mine").exists()
+
+
 def test_settings_the_method_fixes_are_refused_by_key() -> None:
     """N_1's loss and start and a baseline's are the method's: giving them would do nothing (or fail later)."""
     base = base_config()

@@ -450,7 +450,8 @@ def test_an_option_the_kind_does_not_read_is_refused(tmp_path: Path, capsys: pyt
     for args, flag in ((["progression", "--stage", f"1={go}", "--reference", "Ours"], "--reference"),
                        (["index", "--section", f"t={go}", "--markdown", str(tmp_path / "i.md"), "--csv", "x.csv"],
                         "--csv"),
-                       (["main", "--run", f"Ground-only={go}", "--frames", "3"], "--frames")):
+                       (["main", "--run", f"Ground-only={go}", "--frames", "3"], "--frames"),
+                       (["main", "--run", f"Ground-only={go}", "--config", "other.yaml"], "--config")):
         capsys.readouterr()
         assert main(["paper", *args]) == 2
         assert f"does not read {flag}" in capsys.readouterr().err
