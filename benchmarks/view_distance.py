@@ -64,20 +64,25 @@ def compare(seed: int, size: tuple[int, int], heights: list[float], frames: list
     return rows
 
 
-def markdown(rows: list[dict[str, float]], far: float) -> str:
+def markdown(rows: list[dict[str, float]], far: float, cpu: str = "") -> str:
+    """The rows as a Markdown table; `cpu`: a last line naming the CPU that timed them."""
     lines = [f"| height | labels changed | sky in place of objects | mean abs RGB | s/frame at {VIEW_DISTANCE:g} m "
              f"| s/frame at {far:g} m |", "|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['height']:g} m | {100 * r['labels_changed']:.2f} % | "
                      f"{100 * r['sky_in_place_of_objects']:.2f} % | {r['mean_abs_rgb']:.2f} | "
                      f"{r['s_per_frame_default']:.3f} | {r['s_per_frame_far']:.3f} |")
+    if cpu:
+        lines += ["", f"Seconds of CPU time on one thread of {cpu}."]
     return "\n".join(lines) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     frames = sorted({int(round(v)) for v in np.linspace(0, args.route_frames - 1, args.frames)})
-    text = markdown(compare(args.seed, tuple(args.size), args.heights, frames, args.far), args.far)
+    from g2a.device import cpu_model
+
+    text = markdown(compare(args.seed, tuple(args.size), args.heights, frames, args.far), args.far, cpu_model())
     print(text, end="")
     if args.markdown:
         args.markdown.write_text(text)
