@@ -152,6 +152,9 @@ def run_train(args: argparse.Namespace) -> int:
     config = load_config(args.config)
     base = dict(config.get("train", {})) if args.index is None else stage_settings_dict(config, args.index)
     settings = stage_settings(base, **_settings_json(args.settings))
+    if args.init and settings.init != "warm":  # the weights would not be loaded, yet recorded as an input
+        raise ConfigError(f"--init {args.init} is given, but train.init is {settings.init!r}: the stage starts "
+                          "from new weights", fix="set train.init: warm (in --settings) or leave out --init")
     world = distributed.World.from_env()  # under torchrun: this process's rank
     device = distributed.setup(world, _runtime(args, config, world.size))
     _train(args, config, settings, model_settings(config.get("model")), device, world)
@@ -220,9 +223,6 @@ def _train(args: argparse.Namespace, config: dict, settings: StageSettings, mode
     if model.weights_file and Path(model.weights_file).is_file():  # an input (a missing one is build's error)
         assembled.inputs[str(model.weights_file)] = sha256_file(model.weights_file)
     if args.init:
-        if settings.init != "warm":  # the weights would not be loaded, yet the record would name them an input
-            raise ConfigError(f"--init {args.init} is given, but train.init is {settings.init!r}: the stage starts "
-                              "from new weights", fix="set train.init: warm (in --settings) or leave out --init")
         init_state, init_provenance = load_checkpoint(Path(args.init))
         check_compatible(init_provenance, num_classes=assembled.data.num_classes, dataset=assembled.dataset,
                          classes=classes, path=args.init)

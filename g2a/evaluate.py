@@ -125,10 +125,13 @@ def evaluate_shard(path: Path, classes: Sequence[str]) -> dict[str, Any]:
     """
     shard = read_label_shard(path)
     store = Path(str(shard.attrs.get("frame_store", "")))
-    if not store.is_file():  # a relative path is from the folder the pseudolabel job ran in
+    if not store.is_file():
+        if store.is_absolute():
+            raise DataError(f"the frame store it labels, {store}, is missing", path=path,
+                            fix="rebuild it with the workflow (or g2a prepare)")
         raise DataError(f"the frame store it labels, {store}, is not found from {Path.cwd()}", path=path,
-                        fix="run from the folder the workflow ran in (the shard names the store as its job did), "
-                            "or rebuild the store with the workflow (g2a prepare)")
+                        fix="run from the folder the workflow ran in (the shard names the store as its job did, "
+                            "relative to it), or rebuild the store with the workflow (g2a prepare)")
     frames = read_frame_store(store)
     check_shard_matches(shard, path, frames.attrs)
     if frames.labels is None:

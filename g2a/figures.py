@@ -102,8 +102,10 @@ def pick_frames(count: int, frames: int) -> list[int]:
 
 def qualitative_figure(models: Mapping[str, Path], stores: Sequence[tuple[str, Path]], palette: Sequence[Sequence[int]],
                        ignore_index: int, out: Path, frames_per_store: int = 1,
-                       device: torch.device | None = None, provenance: Mapping[str, str] | None = None) -> Path:
-    """Paper Fig. 6/7: a row per frame (image, ground truth, each model's prediction), in the palette's colours."""
+                       device: torch.device | None = None, provenance: Mapping[str, str] | None = None,
+                       classes: Sequence[str] | None = None) -> Path:
+    """Paper Fig. 6/7: a row per frame (image, ground truth, each model's prediction), in the palette's colours
+    (`classes`: the data set's class names, which every model must have been trained with)."""
     import torch
 
     from g2a.inference import model_from_checkpoint, predict_batches
@@ -121,13 +123,15 @@ def qualitative_figure(models: Mapping[str, Path], stores: Sequence[tuple[str, P
         for k in pick_frames(frames_per_store, len(store)):
             rows.append((label, store.images[k], store.labels[k]))
     images = np.stack([r[1] for r in rows])
-    predictions = {}
-    for name, checkpoint in models.items():
-        model, provenance = model_from_checkpoint(checkpoint, device)
+    loaded = {}
+    for name, checkpoint in models.items():  # every model checked before the first predicts
+        model, recorded = model_from_checkpoint(checkpoint, device)
         for store_attrs in attrs:  # a model of another data set would colour its classes with this palette
-            check_compatible(provenance, num_classes=int(store_attrs["num_classes"]),
-                             dataset=str(store_attrs["dataset"]), path=checkpoint)
-        predictions[name] = np.concatenate([labels for labels, _ in predict_batches(model, images, 16, device)])
+            check_compatible(recorded, num_classes=int(store_attrs["num_classes"]),
+                             dataset=str(store_attrs["dataset"]), classes=classes, path=checkpoint)
+        loaded[name] = model
+    predictions = {name: np.concatenate([labels for labels, _ in predict_batches(model, images, 16, device)])
+                   for name, model in loaded.items()}
     columns = ["image", "ground truth", *models]
     plt = _pyplot()
     h, w = images.shape[1:3]

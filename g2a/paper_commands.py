@@ -286,7 +286,7 @@ def _qualitative(args: argparse.Namespace, provenance: dict[str, str]) -> int:
     models = {name: Path(p) for name, p in _pairs(args.model, "--model")}
     stores = [(label, Path(p)) for label, p in _pairs(args.store, "--store")]
     qualitative_figure(models, stores, spec.palette, spec.ignore_index, Path(args.plot), args.frames, device,
-                       provenance)
+                       provenance, spec.classes)
     columns = ", ".join(["image", "ground truth", *models])
     print(f"wrote {args.plot}: {len(stores)} store(s) x {args.frames} frame(s), columns: {columns}")
     return 0

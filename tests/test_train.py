@@ -208,7 +208,8 @@ def test_a_state_of_other_training_code_or_settings_is_not_resumed(tmp_path: Pat
     assert "ignoring training state" in out and "resuming" not in out
     assert ("trained on cuda, this run trains on cpu" in out) == (change == "device")
     assert len(crashed.curve.read_text().splitlines()) == 2 and crashed.checkpoint.is_file()
-    kept = torch.load(set_aside_path(crashed.state), map_location="cpu", weights_only=True)  # not overwritten
+    (aside,) = crashed.state.parent.glob(crashed.state.name + ".previous*")
+    kept = torch.load(aside, map_location="cpu", weights_only=True)  # not overwritten
     assert kept["key"] == key and kept["iteration"] >= 1  # the crashed run's progress, whole
     assert not crashed.state.exists()
 
@@ -245,10 +246,13 @@ def test_mixview_labels_come_from_the_chosen_predictor(tmp_path: Path, monkeypat
 def test_unreadable_state_is_not_resumed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     torch.set_num_threads(1)
     job = _job(tmp_path, "n")
+    first = set_aside_path(job.state)
+    first.write_bytes(b"set aside before")  # one set aside earlier: kept too
     job.state.write_bytes(b"not a state")  # or a file --state named by mistake: kept, not overwritten
     train_stage(_data(), StageSettings(**{**SETTINGS, "iterations": 2}), MODEL, job, CPU)
     assert "ignoring unreadable training state" in capsys.readouterr().out
-    assert job.checkpoint.is_file() and set_aside_path(job.state).read_bytes() == b"not a state"
+    assert job.checkpoint.is_file() and first.read_bytes() == b"set aside before"
+    assert first.with_name(first.name + ".2").read_bytes() == b"not a state"
 
 
 def test_supervised_only_stage_learns_a_fixed_batch(tmp_path: Path) -> None:

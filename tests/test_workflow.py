@@ -179,7 +179,7 @@ def test_height_beyond_the_dataset_is_a_clear_error(tmp_path: Path) -> None:
 @pytest.mark.parametrize(("target", "message", "fix"), [
     ("results/synth/eval_N99.csv", "so there is no stage N99", "eval_N1.csv … eval_N4.csv"),
     ("results/synth/seeds/1/eval_N0.csv", "so there is no stage N0", "eval_N1.csv … eval_N4.csv"),
-    ("results/synth/eval_N03.csv", "no rule for eval_N03.csv", "Fix: ask for eval_N3.csv"),
+    ("results/synth/eval_N03.csv", "eval_N03.csv names no stage", "Fix: ask for eval_N3.csv"),
 ])
 def test_a_stage_no_rule_has_is_a_clear_error(tmp_path: Path, target: str, message: str, fix: str) -> None:
     write_config(tmp_path)  # N99: beyond every data set's heights, so no stage rule has it; N0, N03: never rules

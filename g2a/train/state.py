@@ -55,9 +55,9 @@ def save_state(path: Path, key: str, run: _Run, ranks: list[dict[str, Any]] | No
 def load_state(path: Path, key: str, run: _Run) -> bool:
     """Restore `run` from `path` if it holds a state of the same run key; False if there is none.
 
-    A state this run cannot resume is moved aside to `<path>.previous` (the main process does), not left to
-    be overwritten: it may be hours of another code's or setting's progress, or a file `--state` named by
-    mistake.
+    A state this run cannot resume is moved aside to `<path>.previous` (or `.previous.2`, …; the main process
+    does), not left to be overwritten: it may be hours of another code's or setting's progress, or a file
+    `--state` named by mistake.
     """
     if not path.is_file():
         return False
@@ -91,8 +91,13 @@ def load_state(path: Path, key: str, run: _Run) -> bool:
 
 
 def set_aside_path(path: Path) -> Path:
-    """Where a state that could not be resumed is kept (one: the latest such state)."""
-    return path.with_name(path.name + ".previous")
+    """A free name to keep a state that could not be resumed: `<state>.previous`, else `.previous.2`, … (one set
+    aside never replaces another: each may be a different code's or setting's progress)."""
+    aside, n = path.with_name(path.name + ".previous"), 1
+    while aside.exists():
+        n += 1
+        aside = path.with_name(f"{path.name}.previous.{n}")
+    return aside
 
 
 def _set_aside(path: Path, run: _Run, why: str) -> bool:

@@ -119,15 +119,6 @@ for _i in range(1, MAX_STAGES + 1):
             "--out {output} --threads {threads} --no-progress > {log} 2>&1"
 
 
-def no_such_stage(wildcards):
-    """Input of a target no stage rule makes (eval_N0.csv, eval_N11.csv of 10 heights): the error that says
-    which stages the chain has, in place of Snakemake's MissingRuleException."""
-    chain, stage = chain_of(wildcards), int(wildcards.stage)
-    chain.height(stage)  # raises where the chain has no such stage
-    raise ValueError(f"stage numbers have no leading zero: there is no rule for eval_N{wildcards.stage}.csv. "
-                     f"Fix: ask for eval_N{stage}.csv")
-
-
 rule no_such_stage:
     """Never runs: its input function stops the workflow with a clear error before any job starts."""
     input:
@@ -138,6 +129,8 @@ rule no_such_stage:
         stage=stage_numbers_without_rules(MAX_STAGES),
     log:
         "results/{dataset}/logs/{eval_dir}eval_N{stage}.log",
+    conda:
+        "../envs/g2a.yaml"
     localrule: True
     shell:
         "exit 1"

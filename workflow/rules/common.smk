@@ -201,3 +201,12 @@ def claim_args(plan):
 
 def run_inputs(runs):
     return [str(p) for _, paths in runs for p in paths]
+
+
+def no_such_stage(wildcards):
+    """Input of a target that names no stage of the chain (eval_N0.csv; eval_N11.csv of 10 heights; eval_N03.csv),
+    which raises the error naming the stages there are, in place of Snakemake's MissingRuleException."""
+    chain, stage = chain_of(wildcards), int(wildcards.stage)
+    chain.height(stage)  # raises where the chain has no such stage
+    raise ValueError(f"stage numbers have no leading zero, so eval_N{wildcards.stage}.csv names no stage. "
+                     f"Fix: ask for eval_N{stage}.csv")
