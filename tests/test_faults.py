@@ -325,10 +325,10 @@ BAD_CONFIGS = {  # name: (top-level changes, key the error must name, target)
     "unknown encoder": ({"model": {"encoder": "resnet19"}}, "model.encoder", None),
     "heights out of order": ({"datasets": _datasets_with(heights=HEIGHTS_OUT_OF_ORDER)}, "datasets.synth.heights",
                              None),
-    "interval 0": ({"ablations": {"skip": {"interval": 0}}}, "ablations", None),
+    "interval 0": ({"ablations": {"skip": {"interval": 0}}}, "ablations.skip.interval", None),
     "interval past the last height": ({"ablations": {"skip": {"interval": 4}}}, "ablations.skip.interval",
                                       "results/synth/ablations/skip/eval_N2.csv"),
-    "negative lr": ({"train": {**base_config()["train"], "lr": -0.01}}, "lr", None),
+    "negative lr": ({"train": {**base_config()["train"], "lr": -0.01}}, "train.lr", None),
     "reversed scale range": ({"variants": {"zoom": {"train": {"scale": [1.0, 0.5]}}}}, "variants.zoom.train.scale",
                              None),
     "misspelt threads kind": ({"threads": {"trian": 1}}, "trian", None),
@@ -350,6 +350,10 @@ BAD_CONFIGS = {  # name: (top-level changes, key the error must name, target)
         "datasets.synth: no labelled frames to evaluate", None),
     "data set folder missing": ({"default_datasets": ["airsim"]}, "data/airsim not found", None),
 }
+
+
+# where Snakemake's own schema check names the key its way (instance['train']['lr']) before g2a's does
+SNAKEMAKE_KEYS = {"negative lr": "instance['train']['lr']", "interval 0": "instance['ablations']['skip']['interval']"}
 
 
 @pytest.mark.parametrize("case", [c for c in BAD_CONFIGS if BAD_CONFIGS[c][2] is None and "missing" not in c])
@@ -453,6 +457,7 @@ def test_every_common_encoder_is_known_to_smp_or_timm() -> None:
 @pytest.mark.parametrize("case", list(BAD_CONFIGS))
 def test_bad_config_is_rejected_before_any_job_starts(tmp_path: Path, case: str) -> None:
     changes, key, target = BAD_CONFIGS[case]
+    key = SNAKEMAKE_KEYS.get(case, key)
     write_workflow_config(tmp_path, **changes)
     result = snakemake(tmp_path, *([target] if target else []), check=False)
     text = result.stdout + result.stderr
@@ -492,8 +497,9 @@ def complete(path: Path) -> bool:
             return read_label_shard(path).labels.shape[0] == FRAMES_PER_HEIGHT
         elif path.name.startswith("eval_"):
             return len(list(csv.DictReader(path.read_text().splitlines()[1:]))) == 2 + 1
-        else:
-            return len(path.read_text().splitlines()) >= 2
+        else:  # a training curve: rows, each with every column (a half-written row has cells missing)
+            rows = read_curve(path)
+            return bool(rows) and all(None not in row and None not in row.values() for row in rows)
     except G2AError:
         if not path.exists():
             raise FileNotFoundError(path) from None

@@ -93,15 +93,20 @@ def test_same_seed_same_result_other_seed_differs():
     assert torch.equal(a[0], b[0]) and torch.equal(a[1], b[1])
     masks = {tuple(class_mix_mask(batch[3], IGNORE, generator(s)).flatten().tolist()) for s in range(5)}
     assert len(masks) > 1
+    other = mixview(*batch, IGNORE, generator(12))
+    assert not torch.equal(other[0], a[0]) and not torch.equal(other[1], a[1])
 
 
 def test_samples_are_mixed_independently():
     x_lab, y_lab, x_unl, y_unl = random_batch(8, batch=6)
+    for b in range(6):  # sample b has b + 2 classes: a choice made over the batch's classes would not halve each
+        y_unl[b] = y_unl[b] % (b + 2)
     full = mixview(x_lab, y_lab, x_unl, y_unl, IGNORE, generator(9))
     mask = class_mix_mask(y_unl, IGNORE, generator(9))
-    for b in range(6):  # each sample's mask depends only on its own prediction's classes
-        own = torch.isin(y_unl[b], torch.unique(y_unl[b][mask[b]]))
-        assert torch.equal(own, mask[b])
+    for b in range(6):  # each sample's mask: half of its own prediction's classes, whole
+        chosen = classes_of(y_unl[b][mask[b]])
+        assert len(chosen) == (b + 2) // 2 and chosen <= classes_of(y_unl[b])
+        assert torch.equal(torch.isin(y_unl[b], torch.tensor(sorted(chosen))), mask[b])
     per_sample_choice = [frozenset(classes_of(y_unl[b][mask[b]])) for b in range(6)]
     assert len(set(per_sample_choice)) > 1
     assert torch.equal(full[1][~mask], y_lab[~mask])

@@ -61,18 +61,18 @@ def test_std_is_the_sample_std_as_the_papers_table_3() -> None:
 
 def test_main_table_is_the_mean_over_seeds_with_the_papers_rai(tmp_path: Path) -> None:
     go = write_eval(tmp_path / "go.csv", {2: 0.5, 3: 0.4})
-    ours = [write_eval(tmp_path / f"ours{s}.csv", {2: 0.5 + d, 3: 0.6 + d}) for s, d in enumerate((0.0, 0.1))]
+    ours = [write_eval(tmp_path / f"ours{s}.csv", {2: 0.5 + d, 3: 0.8 + d}) for s, d in enumerate((0.0, 0.1))]
     table = main_table([Runs("Ground-only", (go,)), Runs("Ours", tuple(ours))])
     row = table[1]
     assert row["seeds"] == 2
-    assert row["uav02 (2 m)"] == pytest.approx(0.55) and row["uav03 (3 m)"] == pytest.approx(0.65)
-    assert row["mean"] == pytest.approx(0.6)
-    assert row["mean_seed_std"] == pytest.approx(0.05 * 2**0.5)  # seed means 0.55, 0.65: the sample std
-    assert row["std_over_heights"] == pytest.approx(0.05 * 2**0.5)  # height means 0.55, 0.65
+    assert row["uav02 (2 m)"] == pytest.approx(0.55) and row["uav03 (3 m)"] == pytest.approx(0.85)
+    assert row["mean"] == pytest.approx(0.7)
+    assert row["mean_seed_std"] == pytest.approx(0.05 * 2**0.5)  # seed means 0.65, 0.75: the sample std
+    assert row["std_over_heights"] == pytest.approx(0.15 * 2**0.5)  # height means 0.55, 0.85
     assert math.isnan(table[0]["mean_seed_std"])  # one seed has no spread
     # RAI of the means (the paper's Appendix and its "0.599 vs 0.496 -> 20.8 %"), not the mean of RAIs
-    assert row["rai_mean"] == pytest.approx(0.6 / 0.45 - 1, abs=1e-4)
-    assert row["rai_top"] == pytest.approx(0.65 / 0.4 - 1, abs=1e-4)
+    assert row["rai_mean"] == pytest.approx(0.7 / 0.45 - 1, abs=1e-4)
+    assert row["rai_top"] == pytest.approx(0.85 / 0.4 - 1, abs=1e-4)
     assert table[0]["rai_mean"] == 0.0
 
 

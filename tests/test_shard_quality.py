@@ -124,13 +124,16 @@ def test_a_shard_of_another_store_or_of_unlabelled_frames_is_refused(tmp_path: P
 
 def test_the_table_walks_each_stage_s_labels_through_training_and_one_height_up() -> None:
     rows = [{"shard": "X2_by_N1", "height": 2.0, "miou": 0.5}, {"shard": "X2_by_N2", "height": 2.0, "miou": 0.6},
-            {"shard": "X3_by_N2", "height": 3.0, "miou": 0.45}]
+            {"shard": "X3_by_N2", "height": 3.0, "miou": 0.45}, {"shard": "X3_by_N3", "height": 3.0, "miou": 0.5},
+            {"shard": "X4_by_N3", "height": 4.0, "miou": 0.3}]
     table = pseudolabel_quality_table(rows)
-    assert [r["stage"] for r in table] == ["N2", "N3", "all"]
-    assert table[2]["change"] == pytest.approx(0.1) and table[2]["step"] == pytest.approx(-0.15)
+    assert [r["stage"] for r in table] == ["N2", "N3", "N4", "all"]
     assert table[0]["change"] == pytest.approx(0.1) and table[0]["X_(i+1) by N_i"] == 0.45
     assert table[0]["step"] == pytest.approx(-0.15)
-    assert table[1]["X_i by N_(i-1)"] == 0.45 and table[1]["X_i by N_i"] == "—" and table[1]["step"] == "—"
+    assert table[1]["change"] == pytest.approx(0.05) and table[1]["step"] == pytest.approx(-0.2)
+    assert table[2]["X_i by N_(i-1)"] == 0.3 and table[2]["X_i by N_i"] == "—" and table[2]["step"] == "—"
+    # the last row adds each stage's change and step up (not the last one, not their mean)
+    assert table[3]["change"] == pytest.approx(0.15) and table[3]["step"] == pytest.approx(-0.35)
     with pytest.raises(ValueError, match="not a chain's shard name"):
         pseudolabel_quality_table([{"shard": "labels", "height": 2.0, "miou": 0.5}])
 

@@ -22,10 +22,10 @@ from g2a.models import load_checkpoint
 TRAIN = {"iterations": 3, "batch_labelled": 2, "batch_unlabelled": 2, "checkpoint_every": 2}
 
 
-def _config(tmp_path: Path, layout: str = "airsim") -> Path:
+def _config(tmp_path: Path, layout: str = "airsim", name: str = "fixture") -> Path:
     make = partial(make_airsim_fixture, public=True) if layout == "airsim" else make_airs_fixture
     root = make(tmp_path / layout, heights=(1, 2, 3), frames=4, size=(24, 40))  # AirSim as the public code reads it
-    config = fixture_config(root, layout, resolution=(24, 40), results=tmp_path / "results")
+    config = fixture_config(root, layout, resolution=(24, 40), results=tmp_path / "results", name=name)
     config["train"] = TRAIN
     config["device"] = "cpu"
     return write_config(tmp_path / "config.yaml", config)
@@ -123,9 +123,9 @@ def test_checkpoint_of_another_dataset_is_refused_by_pseudolabel(tmp_path: Path,
     _run("prepare", "--config", config, "--dataset", "fixture", "--out", str(frames))
     airs_dir = tmp_path / "other"
     airs_dir.mkdir()
-    airs_config = str(_config(airs_dir, "airs"))
+    airs_config = str(_config(airs_dir, "airs", name="other"))
     airs_frames = airs_dir / "frames"
-    _run("prepare", "--config", airs_config, "--dataset", "fixture", "--out", str(airs_frames))
+    _run("prepare", "--config", airs_config, "--dataset", "other", "--out", str(airs_frames))
     n1 = tmp_path / "N1_airs.pt"
     _run("train", "--config", airs_config, "--threads", "1", "--no-progress", "--stage", "N1", "--labelled",
          str(airs_frames / "uav01_labeled.h5"), "--settings", json.dumps({"unlabelled_loss": "none",
@@ -134,7 +134,7 @@ def test_checkpoint_of_another_dataset_is_refused_by_pseudolabel(tmp_path: Path,
     status = main(["pseudolabel", "--config", config, "--threads", "1", "--checkpoint", str(n1), "--frames",
                    str(frames / "uav02.h5"), "--height", "2", "--out", str(tmp_path / "X.h5")])
     err = capsys.readouterr().err
-    assert status == 2 and "13 classes instead of 9" in err
+    assert status == 2 and "data set 'other' instead of 'fixture'" in err and "13 classes instead of 9" in err
 
 
 def test_provenance_verify_recomputes_a_stores_content_hash(tmp_path: Path,

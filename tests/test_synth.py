@@ -144,8 +144,10 @@ def test_summary(generated: tuple[Path, DatasetSpec, dict]) -> None:
 
 
 def test_labels_are_class_ids(generated: tuple[Path, DatasetSpec, dict]) -> None:
-    root, _, _ = generated
-    for path in root.rglob("semantic/*.png"):
+    root, spec, _ = generated
+    labels = sorted(root.rglob("semantic/*.png"))
+    assert len(labels) == 3 * len(spec.heights) + 2  # tiny(): 3 frames a height, 2 test frames
+    for path in labels:
         assert np.asarray(Image.open(path)).max() < NUM_CLASSES
 
 

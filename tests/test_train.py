@@ -208,6 +208,7 @@ def test_a_state_of_other_training_code_or_settings_is_not_resumed(tmp_path: Pat
     assert "ignoring training state" in out and "resuming" not in out
     assert ("trained on cuda, this run trains on cpu" in out) == (change == "device")
     assert len(crashed.curve.read_text().splitlines()) == 2 and crashed.checkpoint.is_file()
+    assert [row["attempt"] for row in read_curve(crashed.curve)] == ["1"]  # a new first attempt, not a resume
     (aside,) = crashed.state.parent.glob(crashed.state.name + ".previous*")
     kept = torch.load(aside, map_location="cpu", weights_only=True)  # not overwritten
     assert kept["key"] == key and kept["iteration"] >= 1  # the crashed run's progress, whole
@@ -233,11 +234,14 @@ def test_mixview_labels_come_from_the_chosen_predictor(tmp_path: Path, monkeypat
     monkeypatch.setattr(stage_module, "_predict", spy_predict)
     monkeypatch.setattr(stage_module, "_update_teacher", spy_update)
     settings = StageSettings(**{**SETTINGS, "iterations": 3}, unlabelled_loss="mixview", mixview_teacher=teacher)
-    train_stage(_data(), settings, MODEL, _job(tmp_path, teacher), CPU)
+    checkpoint = train_stage(_data(), settings, MODEL, _job(tmp_path, teacher), CPU)
     assert len(predicted) == 3
     if teacher == "online":  # the model being trained: it has gradients, not a frozen copy
         assert updated == [] and all(m is predicted[0] for m in predicted)
         assert all(p.requires_grad for p in predicted[0].parameters())
+        trained, _ = load_checkpoint(checkpoint)  # it ends with the stage's own final weights (no stale copy)
+        live = predicted[0].state_dict()
+        assert all(torch.equal(live[key], trained[key]) for key in trained)
     else:
         assert len(updated) == 3 and all(m is updated[0] for m in predicted)
         assert not any(p.requires_grad for p in updated[0].parameters())
@@ -271,10 +275,24 @@ def test_supervised_only_stage_learns_a_fixed_batch(tmp_path: Path) -> None:
     assert last < 0.8 * first, (first, last)
 
 
-def test_scale_changes_what_a_stage_trains_on(tmp_path: Path) -> None:
-    """train.scale is not a dead option: the same stage with shrunk labelled samples ends at other weights."""
+def test_scale_changes_what_a_stage_trains_on(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """train.scale is not a dead option: the supervised loss sees samples shrunk to half size and padded with
+    ignore (3/4 of the pixels), where the plain stage sees only the data's two ignored rows (1/16)."""
     torch.set_num_threads(1)
-    plain = train_stage(_data(), StageSettings(**SETTINGS), MODEL, _job(tmp_path, "plain"), CPU)
-    scaled = train_stage(_data(), StageSettings(**SETTINGS, scale=(0.5, 0.5)), MODEL, _job(tmp_path, "scaled"), CPU)
-    (plain_state, _), (scaled_state, _) = load_checkpoint(plain), load_checkpoint(scaled)
-    assert any(not torch.equal(plain_state[key], scaled_state[key]) for key in plain_state)
+    supervised_targets: list[torch.Tensor] = []
+    real_cross_entropy = stage_module.cross_entropy
+
+    def spy(logits, target, ignore_index, *weight):
+        if not weight:  # the supervised term (the unlabelled one passes its pixel weights)
+            supervised_targets.append(target.detach().clone())
+        return real_cross_entropy(logits, target, ignore_index, *weight)
+
+    monkeypatch.setattr(stage_module, "cross_entropy", spy)
+    ignored = {}
+    for name, scale in (("plain", (1.0, 1.0)), ("scaled", (0.5, 0.5))):
+        supervised_targets.clear()
+        train_stage(_data(), StageSettings(**SETTINGS, scale=scale), MODEL, _job(tmp_path, name), CPU)
+        assert len(supervised_targets) == SETTINGS["iterations"]
+        ignored[name] = float(torch.cat([t.flatten() for t in supervised_targets]).eq(255).float().mean())
+    assert ignored["plain"] == pytest.approx(2 / 32)
+    assert 0.7 < ignored["scaled"] < 0.8, ignored

@@ -75,6 +75,8 @@ def test_a_setting_that_decides_no_weights_reruns_nothing(finished_run: Path, tm
     workdir = copy_run(finished_run, tmp_path)
     write_config(workdir, train={"checkpoint_every": 3})
     assert planned_jobs(workdir, TARGET) == {}
+    forced = snakemake(workdir, "-n", "-p", "-R", "train_2", "--until", "train_2")  # what the job would be given
+    assert '"checkpoint_every": 3' in forced.stdout.split("train --config", 1)[1]
     write_config(workdir, train={"lr": 0.02})  # one that does: every training job
     assert planned_jobs(workdir, TARGET).get("train_4") == 1
 

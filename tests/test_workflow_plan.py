@@ -220,17 +220,30 @@ def test_outputs_record_the_sources_as_the_command_started(tmp_path: Path, monke
         provenance.recorded_source_hash.cache_clear()
 
 
-def test_every_rule_that_runs_g2a_has_a_code_param() -> None:
-    """A rule without `code=source_hash(...)` would keep its outputs when the code that made them changes."""
+# the sources each g2a command's outputs depend on (g2a.provenance.RULE_SOURCES kinds), by the command's words
+COMMAND_SOURCES = [("g2a synth", {"synth"}), ("g2a prepare", {"prepare"}), ("g2a inspect", {"prepare"}),
+                   ("g2a pseudolabel", {"pseudolabel"}), ("{params.launcher} train", {"train"}),
+                   ("g2a eval-shards", {"shard_quality", "tables"}), ("g2a eval ", {"eval"}),
+                   ("g2a paper qualitative", {"eval", "tables"}), ("g2a paper ", {"tables"}), ("g2a plot", {"tables"})]
+
+
+def test_every_rule_that_runs_g2a_hashes_the_sources_of_its_command() -> None:
+    """A rule without `source_hash(<its kind>)` would keep its outputs when the code that made them changes (a
+    training rule hashing the eval sources would keep stale checkpoints)."""
     rules = Path(__file__).resolve().parents[1] / "workflow" / "rules"
+    checked = 0
     for path in sorted(rules.glob("*.smk")):
         for block in re.split(r"\n\s*rule\b", path.read_text())[1:]:
             name = re.search(r"[:\s]+(?:name:\s*)?f?\"?(\w+)", block).group(1)
             shell = block.split("shell:", 1)[-1]
             if shell.strip() == '"exit 1"':  # no_such_stage: its input function stops the workflow first
                 continue
-            assert "g2a " in shell or "{params.launcher} train" in shell, f"{path.name}: what does {name} run?"
-            assert "source_hash(" in block, f"{path.name}: rule {name} runs g2a without a code param"
+            kinds = next((kinds for words, kinds in COMMAND_SOURCES if words in shell), None)
+            assert kinds is not None, f"{path.name}: what does {name} run?"
+            hashed = set(re.findall(r'source_hash\("(\w+)"\)', block.split("shell:", 1)[0]))
+            assert hashed == kinds, f"{path.name}: rule {name} hashes {sorted(hashed)}, not {sorted(kinds)}"
+            checked += 1
+    assert checked == 20  # the chain's three (made once per stage), the baselines' three, data 2, report 2, paper 10
 
 
 def test_every_rule_that_runs_a_model_takes_a_model_job_which_the_local_profile_caps_at_one() -> None:
