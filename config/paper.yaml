@@ -3,7 +3,9 @@
 # batch 4 + 4 and 500 x 100 iterations a stage: change train: and stages: for results/airs/.
 # As the authors' code: DeepLabV3+ ResNet-101, output stride 16, SGD 0.01 / 0.9 / 1e-4, poly 0.9,
 # batch 8 + 8 (AirSim-Drone), colour jitter 0.5 and flips, 500 "epochs" x 150 iterations a stage, every
-# stage from scratch (an ImageNet backbone), λ ramping 0 -> 1 over the stage.
+# stage from scratch (an ImageNet backbone), λ ramping 0 -> 1 over the stage. The paper starts from a
+# DeepLabV3+ pretrained on Cityscapes (its code never loads those weights): with such a file in this network's
+# layout, set model.weights_file to it (its head of another class count is skipped).
 default_datasets: [airsim]
 device: auto
 model:

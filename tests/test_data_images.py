@@ -173,6 +173,17 @@ def test_colour_label_is_rejected(tmp_path: Path) -> None:
     assert "single-channel" in text and "'RGB'" in text and "colour-coded" in text
 
 
+def test_class_ids_written_into_three_equal_channels_are_read_as_ids(tmp_path: Path) -> None:
+    label = RNG.integers(0, 9, size=(24, 40), dtype=np.uint8)
+    path = write_png(tmp_path / "grey_rgb.png", np.repeat(label[..., None], 3, axis=2))  # mode RGB, R = G = B
+    np.testing.assert_array_equal(load_label(path, (24, 40), 9, 9), label)
+    bad = label.copy()
+    bad[0, 0] = 40  # checked as ids are
+    text = _message(load_label, write_png(tmp_path / "bad_rgb.png", np.repeat(bad[..., None], 3, axis=2)),
+                    (24, 40), 9, 9)
+    assert "40" in text
+
+
 def test_out_of_range_values_are_listed(tmp_path: Path) -> None:
     label = RNG.integers(0, 9, size=(24, 40), dtype=np.uint8)
     label[0, :3] = [9, 12, 200]  # 9 is the ignore index: allowed

@@ -114,6 +114,22 @@ def test_size_mismatch(airsim_spec: DatasetSpec, airsim_root: Path, tmp_path: Pa
     assert text.startswith(f"{label}: label is 41x24 px but its image") and "(row 1 of uav03.csv)" in text
 
 
+def test_a_label_map_of_the_images_proportions_at_another_size_is_resized(airsim_spec: DatasetSpec,
+                                                                         airsim_root: Path, tmp_path: Path,
+                                                                         caplog: pytest.LogCaptureFixture) -> None:
+    """A 20x12 label map of a 40x24 image (as AirSim-Drone's labels may be stored at the training size): nearest-
+    resized like any other, and counted in prepare's log; other proportions stay an error (test_size_mismatch)."""
+    label = airsim_root / "uav03/semantic/000000.png"
+    full = np.asarray(Image.open(label))
+    half = full[::2, ::2].copy()  # 12 x 20: the resolution's size, the image's proportions
+    write_png(label, half)
+    store = read_frame_store(prepare_list(airsim_spec, airsim_spec.frame_list("uav03"), tmp_path / "uav03.h5",
+                                          progress=False))
+    np.testing.assert_array_equal(store.labels[0], half)  # already at the resolution: kept as stored
+    assert "fixture/uav03: 1 of 4 label maps are stored at another size than their images (1 at 20x12 for 40x24" \
+        in caplog.text
+
+
 def test_frames_of_another_aspect_ratio_are_named_when_stretched(airsim_spec: DatasetSpec, airsim_root: Path,
                                                                  tmp_path: Path,
                                                                  caplog: pytest.LogCaptureFixture) -> None:

@@ -90,8 +90,13 @@ def decode_label(
     if image.format == "JPEG":
         raise DataError("the label map is a JPEG: its lossy compression changes class ids near every edge",
                         path=path, fix="save label maps as PNG (lossless), from the original labels")
+    if image.mode == "RGB" and _grey(rgb := np.asarray(image)):  # class ids written into all three channels
+        values = rgb[..., 0]
+        check_label_values(values, num_classes, ignore_index, path)
+        return values.copy()
     if image.mode not in LABEL_MODES:
-        hint = " (a colour-coded label?)" if image.mode in ("RGB", "RGBA") else ""
+        hint = (" whose channels differ: a colour-coded label? Its colours would have to become class ids (the "
+                "config's palette gives each class's colour)") if image.mode in ("RGB", "RGBA") else ""
         raise DataError(
             f"expected a single-channel label map of class ids, got {_describe(image.mode)}{hint}", path=path,
             fix=f"save labels as 8-bit single-channel PNGs of class ids 0..{num_classes - 1} "
@@ -102,6 +107,11 @@ def decode_label(
     if image.mode == "P" and palette:
         check_palette_order(image, values, palette, ignore_index, path)
     return values.astype(np.uint8, copy=False).copy()
+
+
+def _grey(rgb: np.ndarray) -> bool:
+    """Whether an (H, W, 3) array has the same value in its three channels at every pixel."""
+    return bool((rgb[..., 0] == rgb[..., 1]).all() and (rgb[..., 1] == rgb[..., 2]).all())
 
 
 def check_palette_order(image: Image.Image, values: np.ndarray, palette: Sequence[Sequence[int]],
@@ -163,16 +173,27 @@ def resize_label(label: np.ndarray, size_hw: tuple[int, int]) -> np.ndarray:
     return np.asarray(resized, dtype=np.uint8).copy()
 
 
-def check_same_size(
+def same_proportions(a_hw: tuple[int, int], b_hw: tuple[int, int], tolerance: float = 0.01) -> bool:
+    """Whether two (H, W) sizes have the same aspect ratio, to `tolerance` of the first's."""
+    ratio = a_hw[1] / a_hw[0]
+    return abs(b_hw[1] / b_hw[0] - ratio) <= tolerance * ratio
+
+
+def check_label_size(
     image_hw: tuple[int, int], label_hw: tuple[int, int], image: Path | None, label: Path
 ) -> None:
-    """Raise DataError if a label map and its image differ in size (before any resizing)."""
-    if tuple(image_hw) != tuple(label_hw):
+    """Raise DataError if a label map cannot be paired with its image pixel for pixel: other proportions.
+
+    A label stored at another size of the same proportions (a 384x216 label map of a 768x432 image) is resized
+    to the training resolution with nearest-neighbour, as the image is bilinearly.
+    """
+    if not same_proportions(image_hw, label_hw):
         which = f"its image {image}" if image is not None else "its image"
         raise DataError(
-            f"label is {label_hw[1]}x{label_hw[0]} px but {which} is {image_hw[1]}x{image_hw[0]} px",
+            f"label is {label_hw[1]}x{label_hw[0]} px but {which} is {image_hw[1]}x{image_hw[0]} px: other "
+            "proportions, so no resize pairs their pixels",
             path=label,
-            fix="pair each image with its own label map of the same size",
+            fix="pair each image with its own label map (the same size, or the same proportions)",
         )
 
 
@@ -188,7 +209,7 @@ def load_label(
     """Decode, validate and nearest-resize a label map to (H, W) uint8; `image_hw` checks its image's size."""
     label = decode_label(path, num_classes, ignore_index, data, palette)
     if image_hw is not None:
-        check_same_size(image_hw, label.shape[:2], None, Path(path))
+        check_label_size(image_hw, label.shape[:2], None, Path(path))
     return resize_label(label, size_hw)
 
 
@@ -196,10 +217,10 @@ def load_pair(
     image_path: Path, label_path: Path | None, size_hw: tuple[int, int], num_classes: int, ignore_index: int,
     *, image_data: bytes | None = None, label_data: bytes | None = None, palette: Sequence[Sequence[int]] | None = None,
 ) -> tuple[np.ndarray, np.ndarray | None]:
-    """Decode, validate (including equal sizes) and resize one frame: (image, label or None)."""
+    """Decode, validate (the label's size fits its image's) and resize one frame: (image, label or None)."""
     image = decode_image(image_path, image_data)
     if label_path is None:
         return resize_image(image, size_hw), None
     label = decode_label(label_path, num_classes, ignore_index, label_data, palette)
-    check_same_size(image.shape[:2], label.shape, Path(image_path), Path(label_path))
+    check_label_size(image.shape[:2], label.shape, Path(image_path), Path(label_path))
     return resize_image(image, size_hw), resize_label(label, size_hw)

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from g2a.data.images import image_size, load_pair
+from g2a.data.images import image_size, load_pair, same_proportions
 from g2a.data.layouts import FrameRef, csv_path, listed_csv, read_frame_list
 from g2a.data.spec import DatasetSpec, FrameList
 from g2a.data.store import write_frame_store
@@ -65,6 +65,7 @@ def _samples(
 ) -> Iterator[tuple[np.ndarray, np.ndarray | None]]:
     """Decode each frame once (hashing its bytes on the way), with a progress bar on a terminal."""
     sizes: Counter[tuple[int, int]] = Counter()
+    label_sizes: Counter[tuple[tuple[int, int], tuple[int, int]]] = Counter()  # (label, image) where they differ
     with tqdm(total=len(refs), desc=f"prepare {spec.name}/{fl.name}", unit="frame",
               disable=None if progress else True, leave=False) as bar:
         for ref in refs:
@@ -80,17 +81,31 @@ def _samples(
             except DataError as error:
                 raise DataError(f"{error.message} (row {ref.row} of {listed_csv(spec, fl)})", path=error.path,
                                 fix=error.fix) from None
-            sizes[image_size(ref.image, data=image_data)] += 1  # a header load_pair has just read
+            size = image_size(ref.image, data=image_data)  # headers load_pair has just read
+            sizes[size] += 1
+            if ref.label is not None and (label_size := image_size(ref.label, data=label_data)) != size:
+                label_sizes[label_size, size] += 1
             yield pair
             bar.update(1)
     warn_stretched(spec, fl, sizes)
+    note_label_sizes(spec, fl, label_sizes, sum(sizes.values()))
+
+
+def note_label_sizes(spec: DatasetSpec, fl: FrameList, label_sizes: Counter, frames: int) -> None:
+    """Say in prepare's log where label maps are stored at another size than their images (same proportions)."""
+    if not label_sizes:
+        return
+    shown = ", ".join(f"{n} at {lw}x{lh} for {iw}x{ih} images"
+                      for ((lh, lw), (ih, iw)), n in sorted(label_sizes.items(), key=lambda item: -item[1])[:3])
+    log.warning("%s/%s: %d of %d label maps are stored at another size than their images (%s), with the same "
+                "proportions: each is resized to the resolution with nearest-neighbour", spec.name, fl.name,
+                sum(label_sizes.values()), frames, shown)
 
 
 def warn_stretched(spec: DatasetSpec, fl: FrameList, sizes: Counter[tuple[int, int]]) -> None:
     """Warn where frames of another aspect ratio than the configured resolution's are stretched to it."""
+    stretched = {size: n for size, n in sizes.items() if not same_proportions(spec.resolution, size)}
     height, width = spec.resolution
-    stretched = {size: n for size, n in sizes.items()
-                 if abs(size[1] / size[0] - width / height) > 0.01 * width / height}
     if not stretched:
         return
     shown = ", ".join(f"{n} at {w}x{h}" for (h, w), n in sorted(stretched.items(), key=lambda item: -item[1])[:3])
