@@ -54,6 +54,21 @@ def test_chain_runs_from_nothing_and_records_provenance(finished_run: Path, tmp_
     assert sorted(p.read_text() for p in frozen.glob("*.yaml")) == [(frozen / "effective.yaml").read_text()] * 2
 
 
+def test_every_frame_list_is_read_before_the_first_training(finished_run: Path, tmp_path: Path) -> None:
+    """A corrupt image in the last height's list is found before N_1 trains (prepare's priority), not hours
+    after: one job at a time, N_1 and that list's store both to be made; the profile keeps going with N_1."""
+    workdir = copy_run(finished_run, tmp_path)
+    for made in ("ours/N1.pt", "frames/uav04.h5"):  # N_1's eval (not made before) reads uav04's store
+        (workdir / "results/synth" / made).unlink()
+    image = sorted((workdir / "data/synth/uav04/images").glob("*.png"))[-1]
+    image.write_bytes(b"not a png")
+    result = snakemake(workdir, "results/synth/eval_N1.csv", "--cores", "1", check=False)
+    assert result.returncode != 0
+    assert image.name in (workdir / "results/synth/logs/prepare_uav04.log").read_text()
+    text = result.stdout + result.stderr
+    assert text.index("Error in rule prepare") < text.index("rule train_1:"), text[-4000:]
+
+
 def test_changing_stage_k_reruns_exactly_its_descendants(finished_run: Path, tmp_path: Path) -> None:
     workdir = copy_run(finished_run, tmp_path)
     write_config(workdir, stages={"3": {"iterations": 5}})

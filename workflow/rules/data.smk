@@ -40,6 +40,8 @@ rule prepare:
     conda:
         "../envs/g2a.yaml"
     threads: THREADS["prepare"]
+    # every frame list the target needs is read, and a bad row in it found, before the first (long) training
+    priority: 10
     resources:
         mem_mb=4000,
         runtime=30,
