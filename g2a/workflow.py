@@ -279,9 +279,16 @@ def frame_list_csvs(spec: DatasetSpec, list_name: str | None = None) -> list[Pat
     return [path for path in (csv_path(spec, fl) for fl in lists) if path.is_file()]
 
 
-def synth_params(entry: Mapping[str, Any]) -> dict[str, Any]:
-    """The `synth:` options that decide the generated data (not `workers`: any count writes the same bytes)."""
-    return {key: value for key, value in entry.get("synth", {}).items() if key != "workers"}
+def synth_params(spec: DatasetSpec) -> dict[str, Any]:
+    """What decides the synthetic data, as the `synth` job's param: its `synth:` options (not `workers`: any
+    count writes the same bytes) and every sequence it renders: each height's value, folder and the lists that
+    name its frames, and the test list (whose random heights span the flight heights). A height added, moved
+    or renamed regenerates the data, rather than leaving frames of the old heights under the new ones."""
+    options = {key: value for key, value in (spec.extra.get("synth") or {}).items() if key != "workers"}
+    sequences = [[h.height, h.sequence, *([fl.csv, fl.base] for fl in (h.train, h.eval) if fl is not None)]
+                 for h in spec.heights]
+    test = None if spec.test is None else [spec.test.csv, spec.test.base]
+    return {"options": options, "sequences": sequences, "test": test}
 
 
 def training_params(settings: dict[str, Any], model: dict[str, Any] | None) -> dict[str, Any]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
+from typing import Any
 
 import pytest
 from fixtures import fixture_config
@@ -264,7 +265,7 @@ def test_every_rule_that_runs_a_model_takes_a_model_job_which_the_local_profile_
 
 def test_a_frame_stores_param_holds_only_what_the_store_is_made_from(tmp_path: Path) -> None:
     """A palette colour, synth.workers or another height's list reruns no prepare job; the resolution does."""
-    from g2a.workflow import prepare_params, synth_params
+    from g2a.workflow import prepare_params
 
     config = fixture_config(tmp_path, "airsim", heights=(1, 2, 3, 4))
     entry = config["datasets"]["fixture"]
@@ -277,7 +278,29 @@ def test_a_frame_stores_param_holds_only_what_the_store_is_made_from(tmp_path: P
     assert prepare_params(dataset_spec({"datasets": {"fixture": resized}}, "fixture"), "uav02") != before
     with pytest.raises(ConfigError, match="no frame list 'uav09'"):
         prepare_params(dataset_spec(config, "fixture"), "uav09")
-    assert synth_params({"synth": {"seed": 1, "workers": 4}}) == synth_params({"synth": {"seed": 1}}) == {"seed": 1}
+
+
+def test_the_synthetic_datas_param_holds_its_options_and_every_sequence_it_renders(tmp_path: Path) -> None:
+    """synth.workers writes the same bytes (no rerun); a seed, or a height added, moved or renamed, does rerun."""
+    from g2a.workflow import synth_params
+
+    config = fixture_config(tmp_path, "airsim", heights=(1, 2, 3, 4))
+    entry = {**config["datasets"]["fixture"], "synth": {"seed": 1, "workers": 4}}
+
+    def params(**changes: Any) -> dict[str, Any]:
+        return synth_params(dataset_spec({"datasets": {"fixture": {**entry, **changes}}}, "fixture"))
+
+    before = params()
+    assert before["options"] == {"seed": 1} and len(before["sequences"]) == 4 and before["test"]
+    assert params(synth={"seed": 1, "workers": 1}) == before
+    assert params(palette=[[c, c, c] for c in range(len(entry["classes"]))]) == before
+    moved = [dict(h) for h in entry["heights"]]
+    moved[2]["height"] = 3.5
+    renamed = [dict(h) for h in entry["heights"]]
+    renamed[1]["sequence"] = "uav02b"
+    for changed in (params(synth={"seed": 2}), params(heights=entry["heights"][:3]), params(heights=moved),
+                    params(heights=renamed), params(test=None)):
+        assert changed != before
 
 
 def test_a_prepare_job_reads_its_own_frame_lists_csv(tmp_path: Path) -> None:

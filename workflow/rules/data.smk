@@ -7,7 +7,7 @@ rule synth:
         manifest="data/{dataset}/synth.json",
     params:
         config=CONFIG_FILE,
-        options=lambda wc: synth_params(config["datasets"][wc.dataset]),
+        options=lambda wc: synth_params(dataset_spec(config, wc.dataset)),
         code=source_hash("synth"),
     log:
         "results/{dataset}/logs/synth.log",
