@@ -43,7 +43,9 @@ def code_version() -> str:
 # sources whose change reruns a rule kind (README, "What triggers a rerun")
 RULE_SOURCES = {
     "synth": ["synth", "io.py"],
-    "prepare": ["data", "io.py"],
+    # what `g2a prepare` runs (data/prepare.py's imports), not the montage or palette helpers beside it
+    "prepare": ["data/prepare.py", "data/images.py", "data/layouts.py", "data/spec.py", "data/store.py", "io.py"],
+    "inspect": ["data/inspect.py", "data/images.py", "data/layouts.py", "data/spec.py", "data/palette.py", "io.py"],
     "pseudolabel": ["pseudolabel.py", "inference.py", "models", "augment.py", "data/shard.py", "data/store.py",
                     "device.py"],
     "train": ["train", "models", "mixview.py", "losses.py", "augment.py", "data/shard.py", "data/store.py",

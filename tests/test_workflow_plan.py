@@ -181,12 +181,17 @@ def test_each_rule_kind_hashes_the_sources_it_runs(tmp_path: Path, monkeypatch: 
     for kind, entries in provenance.RULE_SOURCES.items():
         missing = [entry for entry in entries if not (provenance._PACKAGE_DIR / entry).exists()]
         assert not missing, f"RULE_SOURCES[{kind!r}] names sources that are not in g2a/: {missing}"
+    for kind, module in (("prepare", "data/prepare.py"), ("inspect", "data/inspect.py")):  # listed file by file
+        imported = {name.removeprefix("g2a.").replace(".", "/") + ".py" for name in
+                    re.findall(r"^from (g2a\.[\w.]+) import", (provenance._PACKAGE_DIR / module).read_text(), re.M)}
+        assert imported - {"errors.py", "provenance.py"} <= set(provenance.RULE_SOURCES[kind]), kind
     copy = tmp_path / "g2a"
     shutil.copytree(provenance._PACKAGE_DIR, copy, ignore=shutil.ignore_patterns("__pycache__"))
     monkeypatch.setattr(provenance, "_PACKAGE_DIR", copy)
     before = {kind: provenance.source_hash(kind) for kind in provenance.RULE_SOURCES}
     for edited, changed in (("claims.py", {"tables"}), ("train/schedule.py", {"train"}),
-                            ("data/store.py", {"prepare", "pseudolabel", "train", "eval", "shard_quality"})):
+                            ("data/store.py", {"prepare", "pseudolabel", "train", "eval", "shard_quality"}),
+                            ("data/inspect.py", {"inspect"}), ("data/images.py", {"prepare", "inspect"})):
         with open(copy / edited, "a") as handle:
             handle.write("\n# edited\n")
         after = {kind: provenance.source_hash(kind) for kind in provenance.RULE_SOURCES}
@@ -222,7 +227,7 @@ def test_outputs_record_the_sources_as_the_command_started(tmp_path: Path, monke
 
 
 # the sources each g2a command's outputs depend on (g2a.provenance.RULE_SOURCES kinds), by the command's words
-COMMAND_SOURCES = [("g2a synth", {"synth"}), ("g2a prepare", {"prepare"}), ("g2a inspect", {"prepare"}),
+COMMAND_SOURCES = [("g2a synth", {"synth"}), ("g2a prepare", {"prepare"}), ("g2a inspect", {"inspect"}),
                    ("g2a pseudolabel", {"pseudolabel"}), ("{params.launcher} train", {"train"}),
                    ("g2a eval-shards", {"shard_quality", "tables"}), ("g2a eval ", {"eval"}),
                    ("g2a paper qualitative", {"eval", "tables"}), ("g2a paper ", {"tables"}), ("g2a plot", {"tables"})]

@@ -12,7 +12,7 @@ rule inspect:
         config=CONFIG_FILE,
         dataset=lambda wc: {key: value for key, value in config["datasets"][wc.dataset].items()
                             if key not in ("synth", "claims")},  # what inspect reads
-        code=source_hash("prepare"),
+        code=source_hash("inspect"),
     log:
         "results/{dataset}/logs/inspect.log",
     benchmark:
