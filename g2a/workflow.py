@@ -293,10 +293,12 @@ def synth_params(spec: DatasetSpec) -> dict[str, Any]:
 
 def training_params(settings: dict[str, Any], model: dict[str, Any] | None) -> dict[str, Any]:
     """A training job's hyperparameters as one param (Snakemake compares it as a whole, so swapped values are
-    noticed): the settings that decide what it computes (`StageSettings.decisive_dict`) and the model."""
-    from g2a.train.settings import stage_settings
+    noticed): the settings that decide what it computes (`StageSettings.decisive_dict`) and the model, with
+    its defaults filled in (`decoder_channels: 256` written out, or `weights_file: null` left out, retrains
+    nothing)."""
+    from g2a.train.settings import model_settings, stage_settings
 
-    return {"train": stage_settings(settings).decisive_dict(), "model": model or {}}
+    return {"train": stage_settings(settings).decisive_dict(), "model": dataclasses.asdict(model_settings(model))}
 
 
 def stage_settings_dict(config: dict[str, Any], i: int) -> dict[str, Any]:

@@ -337,6 +337,8 @@ def test_a_training_jobs_param_holds_only_what_decides_its_weights() -> None:
         assert training_params({**base, **unused}, {}) == supervised, unused
     assert training_params({**base, "lr": 0.01}, {}) != supervised
     assert training_params(base, {"encoder": "x"}) != supervised
+    assert training_params(base, {"decoder_channels": 256, "weights_file": None}) == supervised  # the defaults
+    assert training_params(base, {"decoder_channels": 128}) != supervised
     mixview = {**base, "unlabelled_loss": "mixview"}
     assert training_params({**mixview, "ema_decay": 0.9}, {}) == training_params(mixview, {})  # online teacher
     assert training_params({**mixview, "mixview_teacher": "ema", "ema_decay": 0.9}, {}) != \
