@@ -208,6 +208,19 @@ def test_absolute_paths_are_used_as_they_are(airsim_spec: DatasetSpec, airsim_ro
     assert "an absolute path" in _error(spec, spec.ground.train)
 
 
+def test_windows_separators_a_leading_slash_and_semicolons(airsim_spec: DatasetSpec, airsim_root: Path) -> None:
+    """Rows as other tools write them: backslashes, a leading slash (the public code joins paths as text) are
+    found under the bases; a semicolon-separated list is named as such."""
+    rows = [("car00\\images\\000000.png", "car00\\semantic\\000000.png"),
+            ("/car00/images/000001.png", "/car00/semantic/000001.png")]
+    write_csv(airsim_root / "car00.csv", rows)
+    refs = read_frame_list(airsim_spec, airsim_spec.ground.train)
+    assert [ref.image for ref in refs] == [airsim_root / f"car00/images/00000{k}.png" for k in (0, 1)]
+    assert refs[1].label == airsim_root / "car00/semantic/000001.png"
+    (airsim_root / "car00.csv").write_text("car00/images/000000.png;car00/semantic/000000.png\n")
+    assert "(separated by ';'? the lists are comma-separated)" in _error(airsim_spec, airsim_spec.ground.train)
+
+
 def test_missing_test_list_file_names_no_false_folder(airsim_spec: DatasetSpec, airsim_root: Path) -> None:
     assert airsim_spec.test is not None
     (airsim_root / "test/images/000001.png").unlink()

@@ -141,8 +141,10 @@ def _frame_ref(fl: FrameList, csv_file: Path, number: int, cells: list[str], bas
     """The FrameRef of one CSV row, or a DataError naming the list, the row and what is wrong."""
     wanted = "2 columns (image, label)" if fl.labelled else "1 column (image) or 2 (image, label)"
     if len(cells) > 2 or (fl.labelled and len(cells) != 2) or any(not cell for cell in cells):
+        separator = next((f" (separated by {sep!r}? the lists are comma-separated)" for sep in (";", "\t")
+                          if len(cells) == 1 and sep in cells[0]), "")
         raise DataError(
-            f"row {number} has {len(cells)} column(s) {cells!r}; "
+            f"row {number} has {len(cells)} column(s) {cells!r}{separator}; "
             f"a {'labelled' if fl.labelled else 'unlabelled'} list needs {wanted}",
             path=csv_file,
             fix="write one frame per row without header"
@@ -154,15 +156,21 @@ def _frame_ref(fl: FrameList, csv_file: Path, number: int, cells: list[str], bas
 
 
 def _resolve(listed: str, bases: list[Path], csv_file: Path, number: int, kind: str) -> Path:
-    """The existing file a listed path names, trying each base folder in turn."""
-    candidates = [Path(listed)] if Path(listed).is_absolute() else [base / listed for base in bases]
+    """The existing file a listed path names, trying each base folder in turn (a path written with
+    backslashes, as on Windows, with slashes too; one with a leading slash also under the bases, as the public
+    code joins them as text)."""
+    candidates: list[Path] = []
+    for form in dict.fromkeys([listed, listed.replace("\\", "/")]):
+        if Path(form).is_absolute():
+            candidates.append(Path(form))
+        candidates += [base / form.lstrip("/") for base in bases]
     for candidate in candidates:
         if candidate.is_file():
             return candidate
     missing_dir = _missing_folder(candidates)
     detail = f"; folder {missing_dir} does not exist" if missing_dir is not None else ""
     absolute = Path(listed).is_absolute()
-    looked = "an absolute path" if absolute else "looked under " + ", ".join(map(str, bases))
+    looked = ("as an absolute path, then under " if absolute else "looked under ") + ", ".join(map(str, bases))
     raise _MissingFile(number, f"row {number}: {kind} file {listed!r} not found ({looked}){detail}", csv_file)
 
 
