@@ -173,15 +173,21 @@ def test_colour_label_is_rejected(tmp_path: Path) -> None:
     assert "single-channel" in text and "'RGB'" in text and "colour-coded" in text
 
 
-def test_class_ids_written_into_three_equal_channels_are_read_as_ids(tmp_path: Path) -> None:
+def test_class_ids_written_into_three_equal_channels_are_named_so(tmp_path: Path) -> None:
     label = RNG.integers(0, 9, size=(24, 40), dtype=np.uint8)
     path = write_png(tmp_path / "grey_rgb.png", np.repeat(label[..., None], 3, axis=2))  # mode RGB, R = G = B
-    np.testing.assert_array_equal(load_label(path, (24, 40), 9, 9), label)
-    bad = label.copy()
-    bad[0, 0] = 40  # checked as ids are
-    text = _message(load_label, write_png(tmp_path / "bad_rgb.png", np.repeat(bad[..., None], 3, axis=2)),
-                    (24, 40), 9, 9)
-    assert "40" in text
+    text = _message(load_label, path, (24, 40), 9, 9)
+    assert "three channels are equal" in text and "mode L" in text
+
+
+def test_a_label_map_cropped_or_padded_is_refused_a_scaled_one_is_not() -> None:
+    from g2a.data.images import check_label_size
+
+    check_label_size((432, 768), (216, 384), None, Path("l.png"))  # half the size: resized like any other
+    check_label_size((1080, 1920), (270, 480), None, Path("l.png"))
+    for cropped in ((1072, 1920), (432, 760)):  # within 1 % of the proportions, yet pixels off their image's
+        with pytest.raises(DataError, match="not one scaled by a single factor"):
+            check_label_size((1080, 1920) if cropped[1] == 1920 else (432, 768), cropped, None, Path("l.png"))
 
 
 def test_out_of_range_values_are_listed(tmp_path: Path) -> None:

@@ -172,6 +172,23 @@ def test_pseudolabel_jobs_pass_every_option_so_a_chains_override_wins() -> None:
         "--confidence 0.9 --scales 1.0 1.25 --hflip")
 
 
+GLUE = {"errors.py", "provenance.py"}  # what every command imports and no computed value depends on
+
+
+def imported_sources(package: Path, module: str) -> set[str]:
+    """`module` and every g2a module it imports, in turn (imports inside functions too), as paths under g2a/."""
+    found, todo = set(), [module]
+    while todo:
+        current = todo.pop()
+        if current in found or current in GLUE:
+            continue
+        found.add(current)
+        for name in re.findall(r"^\s*from (g2a(?:\.\w+)+) import", (package / current).read_text(), re.M):
+            path = name.removeprefix("g2a.").replace(".", "/")
+            todo.append(f"{path}/__init__.py" if (package / path).is_dir() else f"{path}.py")
+    return found
+
+
 def test_each_rule_kind_hashes_the_sources_it_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Editing a table's code reruns the tables, not the training; editing training reruns no table."""
     import shutil
@@ -182,9 +199,7 @@ def test_each_rule_kind_hashes_the_sources_it_runs(tmp_path: Path, monkeypatch: 
         missing = [entry for entry in entries if not (provenance._PACKAGE_DIR / entry).exists()]
         assert not missing, f"RULE_SOURCES[{kind!r}] names sources that are not in g2a/: {missing}"
     for kind, module in (("prepare", "data/prepare.py"), ("inspect", "data/inspect.py")):  # listed file by file
-        imported = {name.removeprefix("g2a.").replace(".", "/") + ".py" for name in
-                    re.findall(r"^from (g2a\.[\w.]+) import", (provenance._PACKAGE_DIR / module).read_text(), re.M)}
-        assert imported - {"errors.py", "provenance.py"} <= set(provenance.RULE_SOURCES[kind]), kind
+        assert imported_sources(provenance._PACKAGE_DIR, module) <= set(provenance.RULE_SOURCES[kind]), kind
     copy = tmp_path / "g2a"
     shutil.copytree(provenance._PACKAGE_DIR, copy, ignore=shutil.ignore_patterns("__pycache__"))
     monkeypatch.setattr(provenance, "_PACKAGE_DIR", copy)

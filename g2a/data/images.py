@@ -90,13 +90,13 @@ def decode_label(
     if image.format == "JPEG":
         raise DataError("the label map is a JPEG: its lossy compression changes class ids near every edge",
                         path=path, fix="save label maps as PNG (lossless), from the original labels")
-    if image.mode == "RGB" and _grey(rgb := np.asarray(image)):  # class ids written into all three channels
-        values = rgb[..., 0]
-        check_label_values(values, num_classes, ignore_index, path)
-        return values.copy()
     if image.mode not in LABEL_MODES:
-        hint = (" whose channels differ: a colour-coded label? Its colours would have to become class ids (the "
-                "config's palette gives each class's colour)") if image.mode in ("RGB", "RGBA") else ""
+        hint = ""
+        if image.mode in ("RGB", "RGBA"):
+            hint = (" whose three channels are equal: class ids written three times? Save one channel (mode L)"
+                    if _grey(np.asarray(image.convert("RGB"))) else
+                    " (a colour-coded label? Its colours would have to become class ids: the config's palette "
+                    "gives each class's colour)")
         raise DataError(
             f"expected a single-channel label map of class ids, got {_describe(image.mode)}{hint}", path=path,
             fix=f"save labels as 8-bit single-channel PNGs of class ids 0..{num_classes - 1} "
@@ -179,21 +179,28 @@ def same_proportions(a_hw: tuple[int, int], b_hw: tuple[int, int], tolerance: fl
     return abs(b_hw[1] / b_hw[0] - ratio) <= tolerance * ratio
 
 
+def scaled_copy(image_hw: tuple[int, int], label_hw: tuple[int, int]) -> bool:
+    """Whether a label map's size is its image's scaled by one factor, to within one label pixel (a cropped or
+    padded label is not: its pixels would be stretched off their image's)."""
+    (ih, iw), (lh, lw) = image_hw, label_hw
+    return abs(lh / ih - lw / iw) * max(lh, lw) <= 1.0
+
+
 def check_label_size(
     image_hw: tuple[int, int], label_hw: tuple[int, int], image: Path | None, label: Path
 ) -> None:
-    """Raise DataError if a label map cannot be paired with its image pixel for pixel: other proportions.
+    """Raise DataError if a label map cannot be paired with its image pixel for pixel.
 
-    A label stored at another size of the same proportions (a 384x216 label map of a 768x432 image) is resized
+    A label stored at its image's size scaled by one factor (a 384x216 label map of a 768x432 image) is resized
     to the training resolution with nearest-neighbour, as the image is bilinearly.
     """
-    if not same_proportions(image_hw, label_hw):
+    if not scaled_copy(image_hw, label_hw):
         which = f"its image {image}" if image is not None else "its image"
         raise DataError(
-            f"label is {label_hw[1]}x{label_hw[0]} px but {which} is {image_hw[1]}x{image_hw[0]} px: other "
-            "proportions, so no resize pairs their pixels",
+            f"label is {label_hw[1]}x{label_hw[0]} px but {which} is {image_hw[1]}x{image_hw[0]} px: not one "
+            "scaled by a single factor, so no resize pairs their pixels",
             path=label,
-            fix="pair each image with its own label map (the same size, or the same proportions)",
+            fix="pair each image with its own label map (its size, or its size scaled, uncropped)",
         )
 
 

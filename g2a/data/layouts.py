@@ -4,7 +4,8 @@ A list has no header and one row per frame: the image path, then (for a labelled
 A path is looked for under the data set root, then under the list's `base` folder, then beside the list:
 the AirSim-Drone lists `car00.csv`, `uavXX.csv` lie at the root, but the public code reads their rows as
 relative to the sequence folder (`car00/`, `uavXX/`: the layout's default `base`), and its test list's
-rows as relative to `test/`. Absolute paths are used as they are. The test list, not found where the config
+rows as relative to `test/`. An absolute path is tried as it is, then under those folders (the public code
+joins paths as text); a row written with backslashes is tried with slashes too. The test list, not found where the config
 puts it, is looked for at the root by its file name (the public code reads it as `uav_test2.csv` there).
 """
 
@@ -159,17 +160,18 @@ def _resolve(listed: str, bases: list[Path], csv_file: Path, number: int, kind: 
     """The existing file a listed path names, trying each base folder in turn (a path written with
     backslashes, as on Windows, with slashes too; one with a leading slash also under the bases, as the public
     code joins them as text)."""
-    candidates: list[Path] = []
-    for form in dict.fromkeys([listed, listed.replace("\\", "/")]):
-        if Path(form).is_absolute():
-            candidates.append(Path(form))
+    form = listed.replace("\\", "/")  # the slash form (the same where the row has no backslash)
+    absolute = Path(form).is_absolute()
+    candidates = [Path(listed)] if Path(listed).is_absolute() else [base / listed for base in bases]
+    if form != listed or absolute:
+        candidates += [Path(form)] if absolute and form != listed else []
         candidates += [base / form.lstrip("/") for base in bases]
-    for candidate in candidates:
+    for candidate in dict.fromkeys(candidates):
         if candidate.is_file():
             return candidate
-    missing_dir = _missing_folder(candidates)
+    # the folder to name: of the path as written (an absolute one's own), not of a form tried for it
+    missing_dir = _missing_folder([Path(form)] if absolute else [base / form for base in bases])
     detail = f"; folder {missing_dir} does not exist" if missing_dir is not None else ""
-    absolute = Path(listed).is_absolute()
     looked = ("as an absolute path, then under " if absolute else "looked under ") + ", ".join(map(str, bases))
     raise _MissingFile(number, f"row {number}: {kind} file {listed!r} not found ({looked}){detail}", csv_file)
 

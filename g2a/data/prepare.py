@@ -92,13 +92,13 @@ def _samples(
 
 
 def note_label_sizes(spec: DatasetSpec, fl: FrameList, label_sizes: Counter, frames: int) -> None:
-    """Say in prepare's log where label maps are stored at another size than their images (same proportions)."""
+    """Say in prepare's log where label maps are stored at another size than their images (scaled copies)."""
     if not label_sizes:
         return
     shown = ", ".join(f"{n} at {lw}x{lh} for {iw}x{ih} images"
                       for ((lh, lw), (ih, iw)), n in sorted(label_sizes.items(), key=lambda item: -item[1])[:3])
-    log.warning("%s/%s: %d of %d label maps are stored at another size than their images (%s), with the same "
-                "proportions: each is resized to the resolution with nearest-neighbour", spec.name, fl.name,
+    log.warning("%s/%s: %d of %d label maps are stored at another size than their images (%s), scaled by one "
+                "factor: each is resized to the resolution with nearest-neighbour", spec.name, fl.name,
                 sum(label_sizes.values()), frames, shown)
 
 

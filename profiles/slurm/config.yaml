@@ -16,7 +16,6 @@ executor: slurm
 jobs: 4                              # jobs queued in Slurm at once (the chain itself is sequential)
 latency-wait: 30                     # shared file systems may show outputs late
 rerun-incomplete: true               # a killed training job resumes from its saved state
-retries: 2                           # a job killed at its time limit is resubmitted and resumes from that state
 keep-going: true
 printshellcmds: true
 slurm-no-account: true               # no account (plugin 2.8 still tries `sacct` to guess one, then goes without)
