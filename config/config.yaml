@@ -3,7 +3,7 @@
 results: results          # every output goes under results/<dataset>/ (the workflow refuses another value:
                           # snakemake --directory DIR moves it; of the `g2a` commands run alone, only
                           # `g2a inspect` reads it, for its montage's default path)
-device: auto              # auto (CUDA when present), cpu or cuda
+device: auto              # auto (CUDA when present), cpu, cuda or cuda:N (the N-th GPU)
 
 datasets:
   synth:
@@ -41,7 +41,7 @@ datasets:
       frames_per_height: 200
       test_frames: 200
       resolution: [96, 160]   # rendered size (H, W)
-      # view_distance: 90   # metres: objects farther are not drawn, what is behind shows as sky (README, "Data")
+      # view_distance: 90   # metres: objects farther are not drawn, the ground or sky behind shows (README, "Data")
       workers: 2          # processes of a standalone `g2a synth`; in the workflow `threads.synth` decides (any count
                           # writes the same bytes)
 

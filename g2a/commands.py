@@ -30,7 +30,8 @@ def register_synth(sub: argparse._SubParsersAction, add_config: AddConfig) -> No
     p = sub.add_parser("synth", help="generate the synthetic AirSim-like street in the AirSim-Drone layout")
     add_config(p)
     p.add_argument("--dataset", default="synth", help="config data set to generate (default: %(default)s)")
-    p.add_argument("--root", help="output folder (default: the data set's root)")
+    p.add_argument("--root", help="output folder (default: the data set's root; needed for a data set without a "
+                                  "synth: block, whose root is for data of its own)")
     p.add_argument("--seed", type=int, help="override synth.seed")
     p.add_argument("--frames", type=int, help="override synth.frames_per_height")
     p.add_argument("--test-frames", type=int, help="override synth.test_frames")
@@ -51,6 +52,9 @@ def run_synth(args: argparse.Namespace) -> int:
     overrides = {"seed": args.seed, "frames_per_height": args.frames, "test_frames": args.test_frames,
                  "workers": args.workers}
     options = options.replace(**{k: v for k, v in overrides.items() if v is not None})
+    if options.test_frames == 0 and spec.test is not None:  # as check_config refuses it in the config
+        raise ConfigError(f"--test-frames 0 renders no test sequence, but data set {spec.name!r} has a test list "
+                          "to prepare and evaluate on", fix="give it test: null as well, or 1 test frame or more")
     root = Path(args.root) if args.root else spec.root
     summary = generate(root, spec, options, force=args.force)
     print(json.dumps(summary, indent=2))
@@ -110,7 +114,7 @@ def run_inspect(args: argparse.Namespace) -> int:
 def _add_runtime(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--threads", type=int, default=2,
                         help="torch CPU threads (= the job's cores; under torchrun shared by the processes)")
-    parser.add_argument("--device", help="auto, cpu or cuda (default: the config's device)")
+    parser.add_argument("--device", help="auto, cpu, cuda or cuda:N (default: the config's device)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -138,7 +142,8 @@ def register_train(sub: argparse._SubParsersAction, add_config: AddConfig) -> No
     p.add_argument("--settings", default="{}", help="JSON overrides of the train settings (applied last)")
     p.add_argument("--out", required=True, help="checkpoint to write")
     p.add_argument("--curve", help="training-curve CSV (default: beside --out, N2.pt -> N2.curve.csv)")
-    p.add_argument("--state", help="resumable state file (default: beside --out, N2.pt -> .N2.pt.state)")
+    p.add_argument("--state", help="resumable state file (default: beside --out, N2.pt -> .N2.pt.state); one "
+                                   "this run cannot resume is moved to <state>.previous (.previous.2, ...)")
     _add_runtime(p)
     p.set_defaults(func=run_train)
 

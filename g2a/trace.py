@@ -1,6 +1,7 @@
 """`g2a provenance FILE`: what made an output, back to the raw data, each input's recorded hash checked against
 the file now (a checkpoint's or CSV's bytes; an HDF5 store's or shard's content hash as the file records it,
-or, with --verify, recomputed from its arrays)."""
+or, with --verify, recomputed from its arrays); an input damaged since is shown as CHANGED (now unreadable)
+and the trace goes on."""
 
 from __future__ import annotations
 

@@ -430,6 +430,9 @@ def test_synth_refuses_the_root_of_a_data_set_of_its_own(tmp_path: Path, capsys:
     status = main(["synth", "--config", str(path), "--dataset", "mine", "--force"])
     refused(status, capsys.readouterr().err, "'mine' has no synth: block", "--root")
     assert not (tmp_path / "mine").exists()
+    status = main(["synth", "--config", str(path), "--test-frames", "0", "--root", str(tmp_path / "out")])
+    refused(status, capsys.readouterr().err, "--test-frames 0 renders no test sequence", "test: null")
+    assert not (tmp_path / "out").exists()
 
 
 def test_settings_the_method_fixes_are_refused_by_key() -> None:

@@ -2,7 +2,7 @@
 
 Images must be 8-bit RGB (RGBA is read as its colours, the alpha dropped); labels must be lossless (not JPEG)
 single-channel maps of class ids ('L', 'P' whose indices are the ids, or 16/32-bit integer maps with values
-below 256).
+below 256), of their image's size or that size scaled by one factor (to within a pixel).
 Images are resized bilinearly, labels with nearest neighbour, to the training resolution (H, W).
 """
 

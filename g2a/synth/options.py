@@ -20,7 +20,7 @@ class SynthOptions:
     frames_per_height: int = 200
     test_frames: int = 200
     resolution: tuple[int, int] = (96, 160)  # (H, W) rendered
-    view_distance: float = VIEW_DISTANCE  # metres: objects farther are not drawn (what is behind shows as sky)
+    view_distance: float = VIEW_DISTANCE  # metres: objects farther are not drawn (the ground or sky behind shows)
     workers: int = 1  # processes; the work is split over sequences (and chunks of frames)
 
     def __post_init__(self) -> None:

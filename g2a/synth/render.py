@@ -16,7 +16,7 @@ from g2a.synth.geometry import BOX, CYLINDER, EPS, FENCE_SLATS, Primitives, safe
 from g2a.synth.noise import sample
 from g2a.synth.world import World
 
-# Primitives farther than this are not drawn, and what is behind them shows as sky. The haze does not hide
+# Primitives farther than this are not drawn: the ground or sky behind them shows. The haze does not hide
 # them (its 1 - 1/e distance is 120 to 170 m: 41 to 53 % at 90 m); the data's default keeps it (README, "Data";
 # benchmarks/view_distance.py measures what it changes).
 VIEW_DISTANCE = 90.0
