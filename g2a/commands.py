@@ -52,9 +52,7 @@ def run_synth(args: argparse.Namespace) -> int:
     overrides = {"seed": args.seed, "frames_per_height": args.frames, "test_frames": args.test_frames,
                  "workers": args.workers}
     options = options.replace(**{k: v for k, v in overrides.items() if v is not None})
-    if options.test_frames == 0 and spec.test is not None:  # as check_config refuses it in the config
-        raise ConfigError(f"--test-frames 0 renders no test sequence, but data set {spec.name!r} has a test list "
-                          "to prepare and evaluate on", fix="give it test: null as well, or 1 test frame or more")
+    options.check_renders(spec)  # --test-frames 0 as the config's check refuses test_frames: 0
     root = Path(args.root) if args.root else spec.root
     summary = generate(root, spec, options, force=args.force)
     print(json.dumps(summary, indent=2))

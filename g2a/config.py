@@ -87,10 +87,13 @@ def check_config(config: dict[str, Any], source: str | Path = "config") -> None:
             raise ConfigError(f"invalid config key datasets.{name}.root: a synthetic data set is generated into "
                               f"data/{name}, not {entry['root']}", path=source,
                               fix=f"set root: data/{name} (or drop the synth: block for data of your own)")
-        if "synth" in entry and spec.test is not None and (entry["synth"] or {}).get("test_frames", 1) == 0:
-            raise ConfigError(f"invalid config key datasets.{name}.synth.test_frames: 0 renders no test sequence, "
-                              "but the data set has a test list to prepare and evaluate on", path=source,
-                              fix="set test: null as well (no test sequence, no Table 5), or test_frames: 1 or more")
+        if "synth" in entry:
+            from g2a.synth import SynthOptions
+
+            try:
+                SynthOptions.from_config(entry["synth"] or {}).check_renders(spec)
+            except ConfigError as error:
+                raise ConfigError(f"invalid config key {error.message}", path=source, fix=error.fix) from None
     for k, name in enumerate(config.get("default_datasets", [])):
         if name not in datasets:
             raise ConfigError(

@@ -413,7 +413,7 @@ def test_a_synthetic_test_list_with_no_test_frames_is_refused_and_a_numbered_gpu
     resolve_device's own messages offer."""
     base = base_config()
     synth = {**base["datasets"]["synth"]["synth"], "test_frames": 0}
-    with pytest.raises(ConfigError, match=r"datasets\.synth\.synth\.test_frames: 0 renders no test sequence"):
+    with pytest.raises(ConfigError, match=r"key datasets\.synth\.synth\.test_frames is 0, so no test sequence"):
         check_config({**base, "datasets": _datasets_with(synth=synth)})
     check_config({**base, "datasets": _datasets_with(synth=synth, test=None)})
     assert validate({**base_config(), "device": "cuda:1"})["device"] == "cuda:1"
@@ -431,7 +431,7 @@ def test_synth_refuses_the_root_of_a_data_set_of_its_own(tmp_path: Path, capsys:
     refused(status, capsys.readouterr().err, "'mine' has no synth: block", "--root")
     assert not (tmp_path / "mine").exists()
     status = main(["synth", "--config", str(path), "--test-frames", "0", "--root", str(tmp_path / "out")])
-    refused(status, capsys.readouterr().err, "--test-frames 0 renders no test sequence", "test: null")
+    refused(status, capsys.readouterr().err, "synth.test_frames is 0, so no test sequence", "test: null")
     assert not (tmp_path / "out").exists()
 
 

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from g2a.errors import ConfigError
 from g2a.synth.render import VIEW_DISTANCE
+
+if TYPE_CHECKING:
+    from g2a.data.spec import DatasetSpec
 
 _KEYS = ("seed", "frames_per_height", "test_frames", "resolution", "view_distance", "workers")
 
@@ -36,6 +39,14 @@ class SynthOptions:
         for key, ok in checks.items():
             if not ok:
                 raise ConfigError(f"synth.{key} is {getattr(self, key)!r}", fix="see config/config.yaml")
+
+    def check_renders(self, spec: DatasetSpec) -> None:
+        """ConfigError where these options leave out what the data set lists: no test frames for its test list
+        (the config's check and `g2a synth --test-frames` both ask; `generate` itself renders what it is told)."""
+        if self.test_frames == 0 and spec.test is not None:
+            raise ConfigError(f"datasets.{spec.name}.synth.test_frames is 0, so no test sequence is rendered, but the "
+                              "data set has a test list to prepare and evaluate on",
+                              fix="give it test: null as well (no test sequence, no Table 5), or 1 test frame or more")
 
     @classmethod
     def from_config(cls, d: dict[str, Any]) -> SynthOptions:
