@@ -195,6 +195,7 @@ def _check_same_network(provenance: dict[str, Any], model: ModelSettings, path: 
 def _store_classes(config: dict, dataset: str, num_classes: int, store: Path) -> list[str]:
     """The config's class names of the data set the frame stores were prepared for, checked against their
     class count before training (the checkpoint records them)."""
+    from g2a.config import dataset_spec
     from g2a.errors import StaleInputError
 
     entry = (config.get("datasets") or {}).get(dataset)
@@ -202,7 +203,7 @@ def _store_classes(config: dict, dataset: str, num_classes: int, store: Path) ->
         raise StaleInputError(f"frame store was prepared for data set {dataset!r}, which the config does not have",
                               path=store, fix="give the config that prepared it (--config), or prepare the frame "
                                               "stores again with this one (snakemake does)")
-    classes = [str(c) for c in entry.get("classes") or []]
+    classes = [str(c) for c in dataset_spec(config, dataset).classes]
     if len(classes) != num_classes:
         raise StaleInputError(f"frame store has {num_classes} classes, but the config's data set {dataset!r} "
                               f"lists {len(classes)}: {classes}", path=store,
@@ -324,7 +325,7 @@ def _eval_target(text: str) -> Any:
 
 
 def run_eval(args: argparse.Namespace) -> int:
-    from g2a.config import load_config
+    from g2a.config import dataset_spec, load_config
     from g2a.device import resolve_precision
     from g2a.evaluate import evaluate, write_eval_csv
 
@@ -334,7 +335,7 @@ def run_eval(args: argparse.Namespace) -> int:
     checkpoint = Path(args.checkpoint)
     options = config.get("eval", {})
     precision = resolve_precision(options.get("amp"), device, key="eval.amp")
-    dataset_classes = {name: entry.get("classes") or [] for name, entry in (config.get("datasets") or {}).items()}
+    dataset_classes = {name: dataset_spec(config, name).classes for name in config.get("datasets") or {}}
     rows = evaluate(checkpoint, targets, device=device, batch_size=options.get("batch_size", 32),
                     precision=precision, progress=not args.no_progress, dataset_classes=dataset_classes)
     write_eval_csv(Path(args.out), rows, checkpoint, args.model_name or checkpoint.stem, targets, precision)

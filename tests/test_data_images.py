@@ -220,5 +220,14 @@ def test_image_label_size_mismatch(tmp_path: Path) -> None:
 
 
 def test_pair_without_label(tmp_path: Path) -> None:
-    image, label = load_pair(write_png(tmp_path / "img.png", _rgb()), None, (12, 20), 9, 9)
-    assert image.shape == (12, 20, 3) and label is None
+    frame = load_pair(write_png(tmp_path / "img.png", _rgb((24, 40))), None, (12, 20), 9, 9)
+    assert frame.image.shape == (12, 20, 3) and frame.label is None
+    assert frame.stored_hw == (24, 40) and frame.label_stored_hw is None
+
+
+def test_pair_records_the_stored_sizes(tmp_path: Path) -> None:
+    """A label map stored at half its image's size: both stored sizes come back (prepare's log counts them)."""
+    image = write_png(tmp_path / "img.png", _rgb((24, 40)))
+    frame = load_pair(image, write_png(tmp_path / "lbl.png", np.zeros((12, 20), np.uint8)), (6, 10), 9, 9)
+    assert frame.label is not None and frame.label.shape == (6, 10) and frame.image.shape == (6, 10, 3)
+    assert (frame.stored_hw, frame.label_stored_hw) == ((24, 40), (12, 20))

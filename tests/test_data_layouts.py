@@ -126,6 +126,16 @@ def test_unlabelled_list_ignores_a_label_column(airs_spec: DatasetSpec, airs_roo
     assert ref.label is None
 
 
+def test_an_unlabelled_list_separated_by_semicolons_is_named_as_such(airs_spec: DatasetSpec,
+                                                                      airs_root: Path) -> None:
+    """One cell holding image;label reads as a missing image in an image-only list: the error says why."""
+    (airs_root / "uav02.csv").write_text("uav02/images/000000.png;uav02/gt/labels/000000.png\n")
+    text = _error(airs_spec, airs_spec.flight[0].train)
+    assert "row 1: image file" in text and "(separated by ';'? the lists are comma-separated)" in text
+    (airs_root / "uav02.csv").write_text("uav02/images/000000.png\n")
+    assert len(read_frame_list(airs_spec, airs_spec.flight[0].train)) == 1
+
+
 def test_blank_lines_and_spaces_are_tolerated(airsim_spec: DatasetSpec, airsim_root: Path) -> None:
     (airsim_root / "car00.csv").write_text(
         "\n car00/images/000000.png , car00/semantic/000000.png\n"

@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from PIL import Image
@@ -220,14 +221,25 @@ def load_label(
     return resize_label(label, size_hw)
 
 
+class LoadedFrame(NamedTuple):
+    """One frame at the training resolution, with the sizes (H, W) its files are stored at."""
+
+    image: np.ndarray
+    label: np.ndarray | None
+    stored_hw: tuple[int, int]
+    label_stored_hw: tuple[int, int] | None
+
+
 def load_pair(
     image_path: Path, label_path: Path | None, size_hw: tuple[int, int], num_classes: int, ignore_index: int,
     *, image_data: bytes | None = None, label_data: bytes | None = None, palette: Sequence[Sequence[int]] | None = None,
-) -> tuple[np.ndarray, np.ndarray | None]:
-    """Decode, validate (the label's size fits its image's) and resize one frame: (image, label or None)."""
+) -> LoadedFrame:
+    """Decode, validate (the label's size fits its image's) and resize one frame."""
     image = decode_image(image_path, image_data)
+    stored_hw = (image.shape[0], image.shape[1])
     if label_path is None:
-        return resize_image(image, size_hw), None
+        return LoadedFrame(resize_image(image, size_hw), None, stored_hw, None)
     label = decode_label(label_path, num_classes, ignore_index, label_data, palette)
-    check_label_size(image.shape[:2], label.shape, Path(image_path), Path(label_path))
-    return resize_image(image, size_hw), resize_label(label, size_hw)
+    label_hw = (label.shape[0], label.shape[1])
+    check_label_size(stored_hw, label_hw, Path(image_path), Path(label_path))
+    return LoadedFrame(resize_image(image, size_hw), resize_label(label, size_hw), stored_hw, label_hw)

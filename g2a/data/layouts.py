@@ -142,8 +142,7 @@ def _frame_ref(fl: FrameList, csv_file: Path, number: int, cells: list[str], bas
     """The FrameRef of one CSV row, or a DataError naming the list, the row and what is wrong."""
     wanted = "2 columns (image, label)" if fl.labelled else "1 column (image) or 2 (image, label)"
     if len(cells) > 2 or (fl.labelled and len(cells) != 2) or any(not cell for cell in cells):
-        separator = next((f" (separated by {sep!r}? the lists are comma-separated)" for sep in (";", "\t")
-                          if len(cells) == 1 and sep in cells[0]), "")
+        separator = _separator_hint(cells[0]) if len(cells) == 1 else ""
         raise DataError(
             f"row {number} has {len(cells)} column(s) {cells!r}{separator}; "
             f"a {'labelled' if fl.labelled else 'unlabelled'} list needs {wanted}",
@@ -154,6 +153,11 @@ def _frame_ref(fl: FrameList, csv_file: Path, number: int, cells: list[str], bas
     image = _resolve(cells[0], bases, csv_file, number, "image")
     label = _resolve(cells[1], bases, csv_file, number, "label") if fl.labelled else None
     return FrameRef(image=image, label=label, listed=cells[0], row=number)
+
+
+def _separator_hint(cell: str) -> str:
+    """A note for a cell holding a separator other than the comma, as a list written with ';' or tabs has."""
+    return next((f" (separated by {sep!r}? the lists are comma-separated)" for sep in (";", "\t") if sep in cell), "")
 
 
 def _resolve(listed: str, bases: list[Path], csv_file: Path, number: int, kind: str) -> Path:
@@ -172,6 +176,7 @@ def _resolve(listed: str, bases: list[Path], csv_file: Path, number: int, kind: 
     # the folder to name: of the path as written (an absolute one's own), not of a form tried for it
     missing_dir = _missing_folder([Path(form)] if absolute else [base / form for base in bases])
     detail = f"; folder {missing_dir} does not exist" if missing_dir is not None else ""
+    detail += _separator_hint(listed)
     looked = ("as an absolute path, then under " if absolute else "looked under ") + ", ".join(map(str, bases))
     raise _MissingFile(number, f"row {number}: {kind} file {listed!r} not found ({looked}){detail}", csv_file)
 

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from g2a.data.images import image_size, load_pair, same_proportions
+from g2a.data.images import load_pair, same_proportions
 from g2a.data.layouts import FrameRef, csv_path, listed_csv, read_frame_list
 from g2a.data.spec import DatasetSpec, FrameList
 from g2a.data.store import write_frame_store
@@ -76,16 +76,15 @@ def _samples(
                 label_data = _read_bytes(ref.label)
                 source.add(label_data)
             try:
-                pair = load_pair(ref.image, ref.label, spec.resolution, spec.num_classes, spec.ignore_index,
+                frame = load_pair(ref.image, ref.label, spec.resolution, spec.num_classes, spec.ignore_index,
                                  image_data=image_data, label_data=label_data, palette=spec.palette)
             except DataError as error:
                 raise DataError(f"{error.message} (row {ref.row} of {listed_csv(spec, fl)})", path=error.path,
                                 fix=error.fix) from None
-            size = image_size(ref.image, data=image_data)  # headers load_pair has just read
-            sizes[size] += 1
-            if ref.label is not None and (label_size := image_size(ref.label, data=label_data)) != size:
-                label_sizes[label_size, size] += 1
-            yield pair
+            sizes[frame.stored_hw] += 1
+            if frame.label_stored_hw is not None and frame.label_stored_hw != frame.stored_hw:
+                label_sizes[frame.label_stored_hw, frame.stored_hw] += 1
+            yield frame.image, frame.label
             bar.update(1)
     warn_stretched(spec, fl, sizes)
     note_label_sizes(spec, fl, label_sizes, sum(sizes.values()))
