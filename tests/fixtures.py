@@ -16,16 +16,17 @@ import numpy as np
 import yaml
 from PIL import Image
 
-AIRSIM_CLASSES = ("Plant", "Building", "Road", "Sky", "Car", "Ground", "Fence", "Pole", "Others")
-AIRSIM_IGNORE = 9
-AIRSIM_PALETTE = ((0, 255, 0), (128, 128, 128), (255, 228, 196), (0, 0, 255), (255, 255, 0),
-                  (255, 192, 203), (255, 255, 255), (165, 42, 42), (0, 255, 255))
-AIRS_CLASSES = ("Plant", "Building", "Road", "Sky", "Car", "Sidewalk", "Pedestrian", "Motorcycle", "Wall",
-                "Fence", "Traffic Sign", "Traffic Light", "Others")
-AIRS_IGNORE = 255
-AIRS_PALETTE = ((0, 255, 0), (128, 128, 128), (255, 228, 196), (0, 0, 255), (255, 255, 0), (244, 35, 232),
-                (220, 20, 60), (0, 0, 230), (102, 102, 156), (255, 255, 255), (220, 220, 0), (250, 170, 30),
-                (0, 255, 255))
+SHIPPED_CONFIG = Path(__file__).resolve().parents[1] / "config" / "config.yaml"
+
+
+def _shipped(name: str) -> tuple[tuple[str, ...], int, tuple[tuple[int, ...], ...]]:
+    """Classes, ignore index and palette of data set `name` as config/config.yaml ships it (fixtures match it)."""
+    entry = yaml.safe_load(SHIPPED_CONFIG.read_text())["datasets"][name]
+    return tuple(entry["classes"]), int(entry["ignore_index"]), tuple(tuple(rgb) for rgb in entry["palette"])
+
+
+AIRSIM_CLASSES, AIRSIM_IGNORE, AIRSIM_PALETTE = _shipped("airsim")
+AIRS_CLASSES, AIRS_IGNORE, AIRS_PALETTE = _shipped("airs")
 AIRSIM_TEST_CSV = "test/uav_test2.csv"
 BLOCK = 4  # labels are constant over BLOCK x BLOCK cells
 
