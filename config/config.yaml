@@ -81,7 +81,8 @@ datasets:
       - [107, 142, 35]
       - [70, 130, 180]
       - [0, 0, 0]
-    claims: {ground_only_drop: -0.392, rai_mean: 0.169, rai_top: 0.322, from_height: 2}   # the paper's (Table 4)
+    claims: {ground_only_drop: -0.392, rai_mean: 0.169, rai_top: 0.322, from_height: 2,   # the paper's (Table 4)
+             pseudo_labeling_rai: 0.0, classmix_rai: -0.492}
     heights:
       - {height: 1, sequence: uav01}
       - {height: 2, sequence: uav02}
@@ -167,3 +168,5 @@ paper:                    # the paper's tables and figures: snakemake --cores 2 
     rai_mean: 0.208       # Ours against Ground-only, mean over heights
     rai_top: 0.477        # Ours against Ground-only at 10 m
     from_height: 3        # Ours beats Ground-only at every height from 3 m up
+    pseudo_labeling_rai: -0.079   # Pseudo-Labeling against Ground-only, of the means (0.457 / 0.496)
+    classmix_rai: -0.629  # ClassMix against Ground-only, of the means (0.184 / 0.496)

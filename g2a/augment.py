@@ -35,7 +35,9 @@ def _factors(batch: int, strength: float, generator: torch.Generator, device: to
 def color_jitter(
     images: torch.Tensor, brightness: float, contrast: float, saturation: float, generator: torch.Generator
 ) -> torch.Tensor:
-    """Per-sample random brightness, contrast and saturation (torchvision ColorJitter factors), in [0, 1]."""
+    """Per-sample random brightness, contrast and saturation, each factor uniform in [1 - s, 1 + s] as in
+    torchvision's ColorJitter (no hue, as the public code's (0.5, 0.5, 0.5)); unlike it, applied in this fixed
+    order and clipped to [0, 1] once, at the end (ColorJitter draws an order per call and clips after each)."""
     batch, device = images.shape[0], images.device
     out = images
     if brightness > 0:

@@ -7,7 +7,8 @@ with at least the paper's mean RAI and RAI at the top height; 3. Ours beats Pseu
 (and whether those two fall below Ground-only, as in the paper); 4. denser sampling, MixView and
 nearest-neighbour pseudo-labelling each help; 5. the Oracle bounds every method, and the share of the
 Ground-only-to-Oracle gap that Ours closes. Every variant of ours beyond the paper gets a row: kept if it
-beats Ours. The numbers come from the same eval CSVs and the same RAI (g2a.metrics.rai) as the tables.
+beats Ours by more than Ours' spread over the seeds. The numbers come from the same eval CSVs and the same
+RAI (g2a.metrics.rai) as the tables.
 """
 
 from __future__ import annotations
@@ -32,6 +33,8 @@ class PaperNumbers:
     rai_mean: float = 0.208  # Ours against Ground-only, of the means over heights
     rai_top: float = 0.477  # Ours against Ground-only at the top flight height
     from_height: float = 3.0  # Ours above Ground-only at every height from here up
+    pseudo_labeling_rai: float = -0.079  # Pseudo-Labeling against Ground-only, of the means (0.457 / 0.496)
+    classmix_rai: float = -0.629  # ClassMix against Ground-only, of the means (0.184 / 0.496)
 
 
 def _per_height(scores: Scores) -> dict[float, float]:
@@ -81,17 +84,18 @@ def _ours_above_ground_only(ours: Mapping[float, float], go: Mapping[float, floa
     ]
 
 
-def _ours_above_baselines(curves: Mapping[str, Mapping[float, float]]) -> list[Row]:
+def _ours_above_baselines(curves: Mapping[str, Mapping[float, float]], paper: PaperNumbers) -> list[Row]:
     ours, go = _mean(curves[OURS]), _mean(curves[GROUND_ONLY])
     rows = []
-    for baseline in (PSEUDO_LABELING, CLASSMIX):
+    for baseline, paper_rai in ((PSEUDO_LABELING, paper.pseudo_labeling_rai), (CLASSMIX, paper.classmix_rai)):
         if baseline not in curves:
             continue
         other = _mean(curves[baseline])
         rows.append(_row(f"3. Ours above {baseline} on the mean over heights", f"{ours:.3f} against {other:.3f}",
                          "yes", _yes(ours > other)))
-        rows.append(_row(f"3. {baseline} below Ground-only on the mean, as in the paper",
-                         f"{other:.3f} against {go:.3f} ({rai(other, go):+.1%})", "yes", _yes(other < go)))
+        rows.append(_row(f"3. {baseline} below Ground-only on the mean (the paper: its RAI)",
+                         f"{other:.3f} against {go:.3f} ({rai(other, go):+.1%})", f"{paper_rai:+.1%}",
+                         _yes(other < go)))
     return rows
 
 
@@ -107,12 +111,26 @@ def _oracle_bounds(curves: Mapping[str, Mapping[float, float]], table: Sequence[
     ]
 
 
-def _variants(curves: Mapping[str, Mapping[float, float]]) -> list[Row]:
+def _variants(curves: Mapping[str, Mapping[float, float]], table: Mapping[str, Row]) -> list[Row]:
+    """A row per variant of ours: kept if its mean beats Ours' by more than Ours' spread over the seeds (the
+    sample std of its per-seed means); with one seed there is no spread, and the row says so."""
     ours = _mean(curves[OURS])
-    return [_row(f"beyond the paper: {name} above Ours on the mean (kept if so)",
-                 f"{_mean(curve):.3f} against {ours:.3f} ({rai(_mean(curve), ours):+.1%})", "—",
-                 _yes(_mean(curve) > ours))
-            for name, curve in curves.items() if name.startswith(f"{OURS} + ")]
+    spread = float(table[OURS]["mean_seed_std"])  # type: ignore[arg-type]
+    rows = []
+    for name, curve in curves.items():
+        if not name.startswith(f"{OURS} + "):
+            continue
+        lead = _mean(curve) - ours
+        measured = f"{_mean(curve):.3f} against {ours:.3f} ({rai(_mean(curve), ours):+.1%})"
+        if np.isnan(spread):
+            measured += "; one seed: no spread to judge by"
+            holds = "—"
+        else:
+            measured += f"; Ours' spread over {table[OURS]['seeds']} seeds {spread:.3f}"
+            holds = _yes(lead > spread)
+        rows.append(_row(f"beyond the paper: {name} above Ours on the mean by more than Ours' spread over seeds "
+                         "(kept if so)", measured, "—", holds))
+    return rows
 
 
 def _ablations(curves: Mapping[str, Mapping[float, float]], sampling: Mapping[int, str],
@@ -152,7 +170,7 @@ def claims_table(main: Sequence[Runs], ablations: Sequence[Runs] = (), sampling:
     table = main_table_of(scores, GROUND_ONLY)  # the RAIs and the gap closed exactly as the main table has them
     rows = [_ground_only_falls(curves[GROUND_ONLY], paper)]
     rows += _ours_above_ground_only(curves[OURS], curves[GROUND_ONLY], {str(r["method"]): r for r in table}, paper)
-    rows += _ours_above_baselines(curves)
+    rows += _ours_above_baselines(curves, paper)
     ablation_curves = {name: _per_height(s) for name, s in read_runs(ablations).items()}
     named = {*(sampling or {}).values(), *(without or {}).values(), *(against or {}).values()}
     needed = named | {OURS} if named else set()  # claim 4 compares each ablation with the same seed's Ours
@@ -163,5 +181,5 @@ def claims_table(main: Sequence[Runs], ablations: Sequence[Runs] = (), sampling:
         rows += _ablations(ablation_curves, sampling or {}, without or {}, against or {})
     if ORACLE in curves:
         rows += _oracle_bounds(curves, table)
-    rows += _variants(curves)
+    rows += _variants(curves, {str(r["method"]): r for r in table})
     return rows

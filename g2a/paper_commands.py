@@ -75,7 +75,7 @@ def register_paper(sub: argparse._SubParsersAction, add_config: AddConfig) -> No
                         "claims rule has them; --interval, --without and --paper given as well win")
     p.add_argument("--paper", action="append", default=[], metavar="KEY=VALUE",
                    help="claims: a number of the paper's to compare against (ground_only_drop, rai_mean, rai_top, "
-                        "from_height; default: AirSim-Drone's)")
+                        "from_height, pseudo_labeling_rai, classmix_rai; default: AirSim-Drone's)")
     p.add_argument("--model", action="append", default=[], metavar="NAME=CHECKPOINT", help="qualitative")
     p.add_argument("--store", action="append", default=[], metavar="LABEL=STORE", help="qualitative")
     p.add_argument("--dataset", help="qualitative: the config data set (its palette); claims with "

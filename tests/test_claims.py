@@ -38,14 +38,42 @@ def test_each_claim_of_the_main_table_holds_or_fails_on_its_numbers(tmp_path: Pa
     assert mean_rai["measured"] == "+17.0%" and mean_rai["paper"] == "+20.8%" and mean_rai["holds"] == "no"
     assert rows["2. RAI of Ours at the top height (4 m) at least the paper's"]["holds"] == "yes"  # +50 %
     assert rows["3. Ours above Pseudo-Labeling on the mean over heights"]["holds"] == "yes"
-    assert rows["3. Pseudo-Labeling below Ground-only on the mean, as in the paper"]["holds"] == "no"  # +0.7 %
-    assert rows["3. ClassMix below Ground-only on the mean, as in the paper"]["holds"] == "yes"
+    pseudo_labeling = rows["3. Pseudo-Labeling below Ground-only on the mean (the paper: its RAI)"]
+    assert pseudo_labeling["holds"] == "no" and pseudo_labeling["paper"] == "-7.9%"  # +0.7 % here
+    classmix = rows["3. ClassMix below Ground-only on the mean (the paper: its RAI)"]
+    assert classmix["holds"] == "yes" and classmix["paper"] == "-62.9%"
     assert rows["5. the Oracle bounds every method at every height"]["holds"] == "yes"
     closed = rows["5. share of the Ground-only to Oracle gap that Ours closes"]
     assert closed["measured"] == "30.7%"  # (0.5267 - 0.45) / (0.7 - 0.45), the main table's rounded means
-    variant = rows["beyond the paper: Ours + ema_teacher above Ours on the mean (kept if so)"]
-    assert variant["holds"] == "no" and variant["measured"].endswith("(-0.6%)")
+    variant = rows[VARIANT.format("ema_teacher")]
+    assert variant["holds"] == "—"
+    assert variant["measured"] == "0.523 against 0.527 (-0.6%); one seed: no spread to judge by"
     assert not any(str(claim).startswith("4.") for claim in rows)  # no ablations given
+
+
+VARIANT = "beyond the paper: Ours + {} above Ours on the mean by more than Ours' spread over seeds (kept if so)"
+
+
+def test_a_variant_is_kept_only_if_it_leads_ours_by_more_than_ours_spread_over_seeds(tmp_path: Path) -> None:
+    """Ours' per-seed means 0.50 and 0.52 (sample std 0.0141): a lead of 0.010 is within it, one of 0.020 not."""
+    seeds = [{2: 0.5, 3: 0.5, 4: 0.5}, {2: 0.52, 3: 0.52, 4: 0.52}]
+
+    def run(name: str, lead: float) -> Runs:
+        return Runs(name, tuple(write_eval(tmp_path / f"{name}_{k}.csv", {h: v + lead for h, v in curve.items()})
+                                for k, curve in enumerate(seeds)))
+
+    main = [run("Ground-only", -0.1), run("Ours", 0.0), run("Ours + near", 0.01), run("Ours + far", 0.02)]
+    rows = by_claim(claims_table(main))
+    near, far = rows[VARIANT.format("near")], rows[VARIANT.format("far")]
+    assert near["holds"] == "no" and near["measured"].endswith("Ours' spread over 2 seeds 0.014")
+    assert far["holds"] == "yes"
+
+
+def test_the_paper_column_of_claim_3_is_the_data_sets_own(tmp_path: Path) -> None:
+    """AIRs-Street's Pseudo-Labeling is level with Ground-only in the paper (Table 4: 0.480 both)."""
+    main = runs(tmp_path, ground_only=GO, pseudo_labeling={2: 0.4, 3: 0.4, 4: 0.4}, ours={2: 0.6, 3: 0.6, 4: 0.6})
+    rows = by_claim(claims_table(main, paper=PaperNumbers(pseudo_labeling_rai=0.0)))
+    assert rows["3. Pseudo-Labeling below Ground-only on the mean (the paper: its RAI)"]["paper"] == "+0.0%"
 
 
 def test_a_dip_at_one_height_or_an_oracle_beaten_fails_its_claim(tmp_path: Path) -> None:
@@ -99,7 +127,8 @@ def test_cli_reads_the_papers_numbers_and_refuses_unknown_ones(tmp_path: Path,
     assert "| 2. mean RAI of Ours against Ground-only at least the paper's | +11.1% | +10.0% | yes |" in lines
     assert main(["paper", "claims", "--run", f"Ground-only={go}", "--run", f"Ours={ours}", "--paper",
                  "rai_men=0.1"]) == 2
-    assert "--paper rai_men: not one of from_height, ground_only_drop, rai_mean, rai_top" in capsys.readouterr().err
+    assert ("--paper rai_men: not one of classmix_rai, from_height, ground_only_drop, pseudo_labeling_rai, rai_mean, "
+            "rai_top") in capsys.readouterr().err
 
 
 def test_cli_takes_claim_4s_parts_from_the_config_for_the_ablations_given(tmp_path: Path) -> None:

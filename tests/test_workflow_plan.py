@@ -267,6 +267,25 @@ def test_every_rule_that_runs_g2a_hashes_the_sources_of_its_command() -> None:
     assert checked == 20  # the chain's three (made once per stage), the baselines' three, data 2, report 2, paper 10
 
 
+def test_every_figure_a_rule_writes_is_in_the_report_with_a_caption() -> None:
+    """`snakemake --report` shows what rules mark with report(...): a PNG left out (the ablations plot once) is
+    missing from it. Each PNG output is a report item whose caption file exists."""
+    rules = Path(__file__).resolve().parents[1] / "workflow" / "rules"
+    figures = 0
+    for path in sorted(rules.glob("*.smk")):
+        for block in re.split(r"\n\s*rule\b", path.read_text())[1:]:
+            sections = r"params|log|benchmark|resources|threads|shell|conda|priority|message|wildcard_constraints"
+            outputs = re.search(rf"\n\s*output:\n(.*?)\n\s*(?:{sections}):", block, re.S)
+            if outputs is None:
+                continue
+            for match in re.finditer(r'(report\(\s*)?"([^"]+\.png)"(?:,\s*caption="([^"]+)")?', outputs.group(1)):
+                reported, png, caption = match.groups()
+                assert reported and caption, f"{path.name}: {png} is not a report item with a caption"
+                assert (rules / caption).resolve().is_file(), f"{path.name}: caption {caption} of {png} is missing"
+                figures += 1
+    assert figures == 7  # the paper's five, the data montage and the mIoU-against-height plot
+
+
 def test_every_rule_that_runs_a_model_takes_a_model_job_which_the_local_profile_caps_at_one() -> None:
     """On a GPU workstation a larger --cores would otherwise put several models on the one GPU at once."""
     import yaml

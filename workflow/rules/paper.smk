@@ -116,7 +116,7 @@ rule paper_ablations:
     output:
         table=report("results/{dataset}/paper/ablations.csv", caption="../report/ablations.rst", category="Paper"),
         markdown="results/{dataset}/paper/ablations.md",
-        plot="results/{dataset}/paper/ablations.png",
+        plot=report("results/{dataset}/paper/ablations.png", caption="../report/ablations_plot.rst", category="Paper"),
     params:
         runs=lambda wc: run_args(paper_plan(wc).ablation_runs()),
         code=source_hash("tables"),
