@@ -22,9 +22,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from g2a.data.layouts import csv_path
+from g2a.data.layouts import csv_path, missing_list_error
 from g2a.data.spec import DatasetSpec, HeightSpec
-from g2a.errors import ConfigError
+from g2a.errors import ConfigError, DataError
 
 MAIN_CHAIN = "ours"
 # the paper target's index: (section title, file under results/<ds>/paper/), tables as Markdown, figures as PNG
@@ -273,10 +273,16 @@ def prepare_params(spec: DatasetSpec, list_name: str) -> dict[str, Any]:
 
 
 def frame_list_csvs(spec: DatasetSpec, list_name: str | None = None) -> list[Path]:
-    """The CSV files of a data set's frame lists (or of one), those that exist: a `prepare` job's inputs, so an
-    edited list of your own data re-prepares its store (a missing one is `prepare`'s error to name)."""
+    """The CSV files of a data set's frame lists (or of one): a `prepare` job's inputs, so an edited list of
+    your own data re-prepares its store. A missing one is a DataError naming it, raised while the workflow is
+    planned: as an input left out it would make snakemake rerun `prepare`, deleting the store made from it."""
     lists = [fl for fl in spec.frame_lists() if list_name is None or fl.name == list_name]
-    return [path for path in (csv_path(spec, fl) for fl in lists) if path.is_file()]
+    missing = [fl for fl in lists if not csv_path(spec, fl).is_file()]
+    if missing:
+        error = missing_list_error(spec, missing[0])
+        raise DataError(error.message + (f" (and {len(missing) - 1} more of its lists)" if len(missing) > 1 else ""),
+                        path=error.path, fix=error.fix + "; the frame stores already made from it are kept")
+    return [csv_path(spec, fl) for fl in lists]
 
 
 def synth_params(spec: DatasetSpec) -> dict[str, Any]:

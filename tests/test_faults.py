@@ -470,6 +470,23 @@ def test_bad_config_is_rejected_before_any_job_starts(tmp_path: Path, case: str)
     COUNTS["bad inputs refused"] += 1
 
 
+@pytest.mark.slow
+def test_a_missing_frame_list_stops_the_workflow_and_keeps_the_store_made_from_it(tmp_path: Path) -> None:
+    """A frame list's CSV gone (a purged scratch folder, a renamed file) is an error before any job, naming it:
+    snakemake must not rerun `prepare` for the shrunken input list, which would delete the store first."""
+    data = make_airsim_fixture(tmp_path / "mine", heights=(1, 2, 3), frames=2, size=(24, 40))
+    entry = fixture_config(data, "airsim", heights=(1, 2, 3), resolution=(24, 40))["datasets"]["fixture"]
+    write_workflow_config(tmp_path, datasets={"mine": entry})
+    store = tmp_path / "results/mine/frames/uav02.h5"
+    snakemake(tmp_path, str(store.relative_to(tmp_path)))
+    made = store.stat().st_mtime_ns
+    (data / "uav02.csv").unlink()
+    result = snakemake(tmp_path, str(store.relative_to(tmp_path)), check=False)
+    text = result.stdout + result.stderr
+    assert result.returncode != 0 and f"{data / 'uav02.csv'}" in text and "not found" in text, text[-3000:]
+    assert store.is_file() and store.stat().st_mtime_ns == made, "the finished frame store was touched"
+
+
 # --- the kill campaign ---------------------------------------------------------------------------------
 CHAIN_TARGET = "results/synth/eval_N3.csv"
 CHAIN = "results/synth/ours"

@@ -10,7 +10,7 @@ import pytest
 from fixtures import fixture_config
 
 from g2a.config import dataset_spec
-from g2a.errors import ConfigError
+from g2a.errors import ConfigError, DataError
 from g2a.workflow import (
     Baselines,
     Chain,
@@ -343,8 +343,8 @@ def test_the_synthetic_datas_param_holds_its_options_and_every_sequence_it_rende
 
 
 def test_a_prepare_job_reads_its_own_frame_lists_csv(tmp_path: Path) -> None:
-    """Your own data: the list's CSV is the job's input (an edit re-prepares the store); a missing CSV is left
-    to `prepare`, whose error names it and the fix."""
+    """Your own data: the list's CSV is the job's input (an edit re-prepares the store); a missing CSV is an
+    error naming it (left out of the inputs, it would rerun `prepare`: test_faults)."""
     from fixtures import make_airsim_fixture
 
     from g2a.workflow import frame_list_csvs
@@ -357,7 +357,11 @@ def test_a_prepare_job_reads_its_own_frame_lists_csv(tmp_path: Path) -> None:
     assert len(frame_list_csvs(spec)) == len(spec.frame_lists())
     assert frame_list_csvs(spec, "uav_test2") == [root / "uav_test2.csv"], "the test list where prepare reads it"
     one.unlink()
-    assert frame_list_csvs(spec, "uav02") == []
+    with pytest.raises(DataError, match=rf"{one}: frame list 'uav02' of data set 'fixture' not found.*are kept"):
+        frame_list_csvs(spec, "uav02")
+    with pytest.raises(DataError, match=r"not found \(and 1 more of its lists\)"):
+        (root / "uav03.csv").unlink()
+        frame_list_csvs(spec)
 
 
 def test_a_training_jobs_param_holds_only_what_decides_its_weights() -> None:

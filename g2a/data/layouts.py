@@ -55,19 +55,24 @@ def listed_csv(spec: DatasetSpec, fl: FrameList) -> str:
     return str(path.relative_to(spec.root)) if path.is_relative_to(spec.root) else str(path)
 
 
+def missing_list_error(spec: DatasetSpec, fl: FrameList) -> DataError:
+    """The error for a frame list whose CSV is not where the layout or the config puts it."""
+    return DataError(
+        f"frame list {fl.name!r} of data set {spec.name!r} not found",
+        path=csv_path(spec, fl),
+        fix=f"check that the {spec.layout} layout's lists are under {spec.root} (README, \"Data\") "
+        "or name the CSV in the config"
+        + ("; a height without labelled evaluation frames takes `eval: null`"
+           if any(h.eval == fl for h in spec.heights) and all(h.train != fl for h in spec.heights) else ""),
+    )
+
+
 def read_frame_list(spec: DatasetSpec, fl: FrameList) -> list[FrameRef]:
     """Parse and check one frame list: every row resolves to existing files; an empty list is an error."""
     root = check_root(spec)
     path = csv_path(spec, fl)
     if not path.is_file():
-        raise DataError(
-            f"frame list {fl.name!r} of data set {spec.name!r} not found",
-            path=path,
-            fix=f"check that the {spec.layout} layout's lists are under {root} (README, \"Data\") "
-            "or name the CSV in the config"
-            + ("; a height without labelled evaluation frames takes `eval: null`"
-               if any(h.eval == fl for h in spec.heights) and all(h.train != fl for h in spec.heights) else ""),
-        )
+        raise missing_list_error(spec, fl)
     rows = _read_rows(path)
     if not rows:
         raise DataError(

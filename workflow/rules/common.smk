@@ -122,7 +122,10 @@ def check_raw_data(wildcards):
         )
     # your own data: the frame lists' CSVs (of the one list a prepare job makes), so an edited list reruns it
     list_name = getattr(wildcards, "frame_list", None)
-    return [str(path) for path in frame_list_csvs(dataset_spec(config, wildcards.dataset), list_name)]
+    try:  # a missing list stops here: as a missing input it would rerun prepare, deleting the finished store
+        return [str(path) for path in frame_list_csvs(dataset_spec(config, wildcards.dataset), list_name)]
+    except G2AError as error:
+        raise ValueError(str(error)) from None
 
 
 def weights_file(wildcards):
