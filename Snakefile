@@ -36,4 +36,5 @@ rule all:
     input:
         [f"results/{name}/eval_N{n}.csv" for name, n in DEFAULT_TARGETS],
         [f"results/{name}/report/miou_vs_height.png" for name, _ in DEFAULT_TARGETS],
+        [f"results/{name}/inspect/montage.png" for name, _ in DEFAULT_TARGETS],  # the report's data montage
     default_target: True

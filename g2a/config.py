@@ -135,18 +135,6 @@ def default_datasets(config: dict[str, Any]) -> list[str]:
     return ["synth"] if "synth" in datasets else list(datasets)
 
 
-def train_sections(config: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
-    """(key, mapping) of every train-shaped part of the config: train, stages.<i>, baselines.train, and the
-    train overrides of each variant and ablation."""
-    sections = [("train", config.get("train") or {})]
-    sections += [(f"stages.{i}", entry or {}) for i, entry in (config.get("stages") or {}).items()]
-    sections.append(("baselines.train", (config.get("baselines") or {}).get("train") or {}))
-    for group in ("variants", "ablations"):
-        sections += [(f"{group}.{name}.train", (entry or {}).get("train") or {})
-                     for name, entry in (config.get(group) or {}).items()]
-    return sections
-
-
 def check_train_sections(config: dict[str, Any], source: str | Path = "config") -> None:
     """Build the StageSettings of every train-shaped section as a job would (`effective_train_sections`), so
     that each settings check (g2a.train.settings) runs before any job and its error names the section's key."""
@@ -155,12 +143,12 @@ def check_train_sections(config: dict[str, Any], source: str | Path = "config") 
     if fixed := fixed_settings(config):
         key, why = fixed[0]
         raise ConfigError(f"invalid config key {key}: {why}", path=source, fix=f"remove {key}")
-    for key, settings in effective_train_sections(config):
+    for key, where, settings in effective_train_sections(config):
         try:
             stage_settings(settings)
         except ConfigError as error:
             message = re.sub(r"\btrain\.", f"{key}.", error.message)
-            raise ConfigError(f"invalid config: {message}", path=source, fix=error.fix) from None
+            raise ConfigError(f"invalid config: {message}{where}", path=source, fix=error.fix) from None
 
 
 def fixed_settings(config: dict[str, Any]) -> list[tuple[str, str]]:
@@ -181,19 +169,27 @@ def fixed_settings(config: dict[str, Any]) -> list[tuple[str, str]]:
     return fixed
 
 
-def effective_train_sections(config: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
-    """(key, the settings a job of it trains with) for each section of `train_sections`: `train` and a variant's
-    or ablation's `train` as stage 2, `stages.<i>` as stage i, `baselines.train` as each baseline."""
+def effective_train_sections(config: dict[str, Any]) -> list[tuple[str, str, dict[str, Any]]]:
+    """(key, where, the settings a job trains with) for every train-shaped part of the config: `train` as
+    stage 2, `stages.<i>` as stage i, `baselines.train` and `baselines.<method>` as that baseline, and a
+    variant's or ablation's `train` at stage 2 and at every later stage `stages:` overrides (`where` names it)."""
     from g2a.workflow import BASELINES, baseline_settings_dict, stage_settings_dict
 
-    effective = []
-    for key, section in train_sections(config):
-        if key.startswith("stages."):
-            effective.append((key, stage_settings_dict(config, int(key.split(".")[1]))))
-        elif key == "baselines.train":
-            effective += [(key, baseline_settings_dict(config, method)) for method in BASELINES]
-        else:
-            effective.append((key, {**stage_settings_dict(config, 2), **section}))
+    stages = sorted(int(i) for i in config.get("stages") or {})
+    effective = [("train", "", stage_settings_dict(config, 2))]
+    effective += [(f"stages.{i}", "", stage_settings_dict(config, i)) for i in stages]
+    baselines = config.get("baselines") or {}
+    for method in BASELINES:
+        shared = {key: value for key, value in baselines.items() if key != method}
+        effective.append(("baselines.train", "", baseline_settings_dict({**config, "baselines": shared}, method)))
+        if method in baselines:
+            effective.append((f"baselines.{method}", "", baseline_settings_dict(config, method)))
+    for group in ("variants", "ablations"):
+        for name, entry in (config.get(group) or {}).items():
+            if train := (entry or {}).get("train") or {}:
+                effective += [(f"{group}.{name}.train", "" if i == 2 else f" (at stage {i}, with stages.{i})",
+                               {**stage_settings_dict(config, i), **train})
+                              for i in sorted({2, *(i for i in stages if i > 2)})]
     return effective
 
 

@@ -406,6 +406,15 @@ def test_each_train_section_is_checked_as_the_jobs_it_configures_would_build_it(
         check_config({**base, "stages": {"3": {"batch_unlabelled": 0}}})
     with pytest.raises(ConfigError, match=r"baselines\.train\.lr must be positive"):
         check_config({**base, "baselines": {**base.get("baselines", {}), "train": {"lr": 0}}})
+    # a baseline's own section is named by its key; a stage's override with a chain's own `train:` by both
+    with pytest.raises(ConfigError, match=r"baselines\.classmix\.batch_unlabelled must be at least 1"):
+        check_config({**base, "baselines": {**base.get("baselines", {}), "classmix": {"batch_unlabelled": 0}}})
+    one_image = {**base, "stages": {**base.get("stages", {}), "4": {"batch_labelled": 1}},
+                 "ablations": {"plain": {"train": {"unlabelled_loss": "none"}}}}
+    with pytest.raises(ConfigError, match=r"ablations\.plain\.train\.batch_labelled is 1 and no unlabelled batch.*"
+                                          r"\(at stage 4, with stages\.4\)"):
+        check_config(one_image)
+    check_config({**one_image, "ablations": {}})  # the main chain's stage 4 has its unlabelled batch
 
 
 def test_a_synthetic_test_list_with_no_test_frames_is_refused_and_a_numbered_gpu_accepted() -> None:

@@ -32,7 +32,6 @@ rule plot_miou_vs_height:
     input:
         ground_only="results/{dataset}/eval_N1.csv",
         ours=lambda wc: f"results/{wc.dataset}/eval_N{chain_of(wc).length}.csv",
-        montage="results/{dataset}/inspect/montage.png",
     output:
         plot=report("results/{dataset}/report/miou_vs_height.png", caption="../report/miou_vs_height.rst",
                     category="Results"),
