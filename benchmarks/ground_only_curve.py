@@ -2,7 +2,8 @@
 flight height, print the mIoU per height, the relative steps between neighbouring heights and the
 2 -> 10 m drop (the requirement: a steady fall of at least 30 %, every step under 10 %).
 
-Runs the CLI end to end in a work folder per world: `g2a synth` (into <work>/seed<s>/data), `g2a prepare`
+Runs the CLI end to end in a work folder per world: `g2a synth` (into <work>/seed<s>/data/synth, the config's
+root `data/synth` under the world's folder, where every command runs), `g2a prepare`
 (stores), `g2a train --stage N1` on car00 (no unlabelled loss), `g2a eval` on uav02..uav10.
 `--seeds 0 1 2` draws several worlds (synth.seed), so that one world's luck is not the measure: it prints
 each world's curve, then the curves side by side with their mean and the largest step of each.
@@ -50,11 +51,11 @@ def parse_args() -> argparse.Namespace:
 
 
 def world_config(args: argparse.Namespace, work: Path, seed: int) -> tuple[Path, dict]:
-    """Write the config of one world's run (its data root, frame count and seed) into `work`; return its
-    path and the data set's entry."""
+    """Write the config of one world's run (its frame count and seed) into `work`; return its path and the data
+    set's entry. The root stays `data/synth` (a synthetic data set's only root), relative to `work`, where the
+    commands run."""
     config = yaml.safe_load(args.config.read_text())
     entry = config["datasets"]["synth"]
-    entry["root"] = str(work / "data")
     entry["synth"].update(frames_per_height=args.frames, test_frames=0, workers=args.threads, seed=seed)
     entry.pop("test", None)
     path = work / "config.yaml"
@@ -71,23 +72,24 @@ def ground_only_curve(args: argparse.Namespace, seed: int) -> list[dict[str, str
     ground = next(h for h in entry["heights"] if h["height"] == 1)["sequence"]
     stores = work / "frames"
     t0 = time.perf_counter()
-    if not (args.keep_data and (work / "data" / "synth.json").is_file() and stores.is_dir()):
+    manifest = work / entry["root"] / "synth.json"
+    if not (args.keep_data and manifest.is_file() and stores.is_dir()):
         shutil.rmtree(stores, ignore_errors=True)
-        run(G2A + ["synth", "--config", cfg, "--root", work / "data", "--force"])
-        run(G2A + ["prepare", "--config", cfg, "--dataset", "synth", "--out", stores])
-    summary = json.loads((work / "data" / "synth.json").read_text())
+        run(G2A + ["synth", "--config", cfg, "--force"], cwd=work)
+        run(G2A + ["prepare", "--config", cfg, "--dataset", "synth", "--out", stores], cwd=work)
+    summary = json.loads(manifest.read_text())
     checkpoint = work / "N1.pt"
     for stale in work.glob("N1.*"):
         stale.unlink()
     settings = json.dumps({**stage_settings_dict({}, 1), "iterations": args.iterations})
     run(G2A + ["train", "--config", cfg, "--stage", "N1", "--labelled", stores / f"{ground}.h5", "--settings",
-               settings, "--out", checkpoint, "--threads", args.threads, "--device", "cpu", "--no-progress"])
+               settings, "--out", checkpoint, "--threads", args.threads, "--device", "cpu", "--no-progress"], cwd=work)
     targets: list[object] = []
     for h in heights:
         targets += ["--target", f"{h['sequence']}:{h['height']}:{stores / (h['sequence'] + '.h5')}"]
     out = work / "eval_N1.csv"
     run(G2A + ["eval", "--config", cfg, "--checkpoint", checkpoint, *targets, "--out", out, "--threads",
-               args.threads, "--device", "cpu", "--no-progress"])
+               args.threads, "--device", "cpu", "--no-progress"], cwd=work)
     rows = read_eval_csv(out)
     rows.sort(key=lambda r: float(r["height"]))
     print(f"\nGround-only, world seed {seed} (N1 on {ground}, {args.iterations} it, {args.frames} frames/height), "

@@ -131,9 +131,12 @@ def job_key(benchmark: Path) -> str:
     """A job as it is in every seed: its path below benchmarks/ without the seed folder (seeds/<s>/), so that
     seed 2's no_mixview train_5 is estimated from another seed's no_mixview train_5 before any train_5."""
     parts = list(benchmark.parts[benchmark.parts.index("benchmarks") + 1:])
+    seeded = "seeds" in parts[:-1]
     while "seeds" in parts[:-1]:
         at = parts.index("seeds")
         del parts[at:at + 2]
+    if seeded and len(parts) == 1 and re.fullmatch(r"(train|pseudolabel)_\d+\.tsv", parts[0]):
+        parts.insert(0, "ours")  # the main chain's stages: seeds/<s>/train_5 is the train seed's ours/train_5
     return "/".join(parts)[: -len(".tsv")]
 
 

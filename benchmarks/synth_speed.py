@@ -3,7 +3,8 @@ PNG writing included, into a temporary folder.
 
 Example: python benchmarks/synth_speed.py --size 96 160 --frames 40 --repeats 3
 Reports wall-clock frames/s (best and median of the repeats) and CPU frames/s (process time, which other
-processes on the same cores disturb less). The first repeat includes building the world's tiles.
+processes on the same cores disturb less). Every repeat builds the world's tiles anew (`generate` with one
+worker clears its renderer cache when it ends), so each is the rate of a fresh run, tiles included.
 """
 
 from __future__ import annotations

@@ -190,7 +190,7 @@ if [[ ${1:-default} == default ]]; then
   python benchmarks/job_times.py "${targets[@]}" --results-in "$RUNS" --markdown "$out/job_times.md" \
     "${overlay[@]}" > /dev/null
   python benchmarks/job_times.py results/synth/eval_N10.csv results/synth/report/miou_table.md \
-    --results-in "$RUNS" --markdown "$out/make_run_job_times.md" > /dev/null
+    results/synth/inspect/montage.png --results-in "$RUNS" --markdown "$out/make_run_job_times.md" > /dev/null
   echo "wrote $out: miou_table, miou_vs_height, per_class, progression (+ plot), pseudolabel_quality, qualitative,"\
        "main_table_three_seeds (+ plot), generalisation_three_seeds, claims_three_seeds, main_table_seed{0,1,2},"\
        "ablations_seed0 (+ plot), ablations_per_height_seed0, claims_seed0, ablation_job_times,"\

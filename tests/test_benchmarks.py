@@ -168,16 +168,17 @@ def test_job_times_estimates_a_missing_job_from_the_same_job_measured_elsewhere(
     job_times = load("job_times")
     bench = tmp_path / "results/synth/benchmarks"
     for path, seconds in (("seeds/1/train_2.tsv", 100.0), ("ablations/a/train_2.tsv", 200.0),
-                          ("ablations/b/train_2.tsv", 400.0), ("train_2.tsv", 60.0),
+                          ("ablations/b/train_2.tsv", 400.0), ("ours/train_2.tsv", 60.0),
                           ("baselines/train_classmix.tsv", 300.0)):
         (bench / path).parent.mkdir(parents=True, exist_ok=True)
         (bench / path).write_text(f"s\th:m:s\n{seconds}\t0:01:00\n")
     planned = [Path("results/synth/benchmarks") / p for p in (
-        "train_2.tsv", "seeds/2/train_2.tsv", "seeds/2/baselines/train_oracle.tsv", "seeds/2/synth.tsv",
+        "ours/train_2.tsv", "seeds/2/train_2.tsv", "seeds/2/baselines/train_oracle.tsv", "seeds/2/synth.tsv",
         "ablations/b/seeds/2/train_2.tsv", "ablations/c/seeds/2/train_2.tsv")]
     lines = job_times.time_table(planned, tmp_path, estimate=True)
     assert lines[0].endswith("| total min | missing, estimated min |")
-    # seed 2: train_2 as the method's other seeds' (median of 60 and 100 s: 80 s), the Oracle as ClassMix (300 s),
+    # seed 2: train_2 as the method's other seeds' (the train seed's ours/train_2 and seed 1's: median of 60 and
+    # 100 s, 80 s), the Oracle as ClassMix (300 s),
     # synth unknown; ablation b's as its seed 0 (400 s); c, never measured, as any train_2 (median of all: 150 s)
     assert lines[2] == "| ablations/b | 1 | 1 | 0.0 | 0.0 | 0.0 | 0.0 | 0.0 | 6.7 |"
     assert lines[3] == "| ablations/c | 1 | 1 | 0.0 | 0.0 | 0.0 | 0.0 | 0.0 | 2.5 |"
@@ -186,6 +187,8 @@ def test_job_times_estimates_a_missing_job_from_the_same_job_measured_elsewhere(
                          "estimated from the same jobs measured here, 0.26 h (930 s), in all 0.28 h "
                          "(left out, with nothing like them measured: 1 jobs)")
     assert job_times.time_table(planned, tmp_path)[0].endswith("| total min |")  # without it, as before
+    assert {job_times.job_key(bench / p) for p in ("ours/train_2.tsv", "seeds/1/train_2.tsv")} == {"ours/train_2"}
+    assert job_times.job_key(bench / "ablations/b/seeds/2/train_2.tsv") == "ablations/b/train_2"
 
 
 def test_stage_losses_mean_of_a_curve_column(tmp_path: Path) -> None:
@@ -233,3 +236,18 @@ def test_view_distance_compares_the_default_cull_with_a_far_one() -> None:
     text = view.markdown([far], 600.0)
     assert text.splitlines()[0].endswith("| s/frame at 90 m | s/frame at 600 m |")
     assert text.splitlines()[2].startswith(f"| 1 m | {100 * far['labels_changed']:.2f} % |")
+
+
+def test_ground_only_curve_writes_a_config_g2a_accepts(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Its world's config keeps the synthetic data set's one root (data/synth, under the world's folder, where
+    the commands run) with the world's seed and frame count: load_config refuses a synth: block elsewhere."""
+    from g2a.config import dataset_spec, load_config
+
+    monkeypatch.syspath_prepend(str(BENCHMARKS))  # its `cli_runs` import
+    curve = load("ground_only_curve")
+    args = curve.argparse.Namespace(config=Path(__file__).resolve().parents[1] / "config" / "config.yaml",
+                                    frames=7, threads=1)
+    path, entry = curve.world_config(args, tmp_path, seed=3)
+    config = load_config(path)
+    assert config["datasets"]["synth"]["synth"]["seed"] == 3 and entry["synth"]["frames_per_height"] == 7
+    assert dataset_spec(config, "synth").test is None and entry["root"] == "data/synth"
