@@ -17,7 +17,28 @@ from pathlib import Path
 from g2a.errors import DataError
 from g2a.io import atomic_path
 
-BLOCK = re.compile(r"(<!-- include: (?P<path>[^>]+?) -->\n)(?P<body>.*?)(<!-- end include -->)", re.DOTALL)
+BLOCK = re.compile(r"(<!-- include: (?P<path>[^>]+?) -->\n)(?P<body>(?:(?!<!-- include: ).)*?)(<!-- end include -->)",
+                   re.DOTALL)
+MARKER = re.compile(r"<!-- include: [^>]+? -->|<!-- end include -->")
+
+
+def check_blocks(text: str, page: Path) -> None:
+    """DataError unless every include marker is closed by an end marker before the next one opens: a block
+    left open would otherwise swallow the page's text up to the next block's end."""
+    open_line = None
+    for match in MARKER.finditer(text):
+        line = text.count("\n", 0, match.start()) + 1
+        opens = match.group().startswith("<!-- include: ")
+        if opens and open_line is not None:
+            raise DataError(f"the include block at line {open_line} has no `<!-- end include -->` before the next "
+                            f"block (line {line})", path=page, fix="add it where that block's text ends")
+        if not opens and open_line is None:
+            raise DataError(f"`<!-- end include -->` at line {line} closes no include block", path=page,
+                            fix="remove it, or add the `<!-- include: FILE -->` line of its block")
+        open_line = line if opens else None
+    if open_line is not None:
+        raise DataError(f"the include block at line {open_line} has no `<!-- end include -->`", path=page,
+                        fix="add it where that block's text ends")
 
 
 def include_paths(text: str) -> list[str]:
@@ -33,7 +54,11 @@ def fill_includes(text: str, base: Path) -> str:
         if not source.is_file():
             raise DataError("the page includes a file that does not exist", path=source,
                             fix="build it first (the README names the target that writes it)")
-        content = source.read_text(encoding="utf-8").rstrip("\n") + "\n"
+        try:
+            content = source.read_text(encoding="utf-8").rstrip("\n") + "\n"
+        except (OSError, UnicodeDecodeError) as error:
+            raise DataError(f"cannot read the included file as UTF-8 text ({error})", path=source,
+                            fix="include a Markdown or text file (a figure goes in as ![…](file.png))") from None
         return match.group(1) + content + match.group(4)
 
     return BLOCK.sub(body, text)
@@ -41,7 +66,12 @@ def fill_includes(text: str, base: Path) -> str:
 
 def update_page(page: Path) -> list[str]:
     """Rewrite `page` in place with its include blocks filled; return the files it included."""
-    text = page.read_text(encoding="utf-8")
+    try:
+        text = page.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise DataError(f"cannot read the page ({error})", path=page, fix="name a Markdown page, e.g. README.md") \
+            from None
+    check_blocks(text, page)
     paths = include_paths(text)
     if not paths:
         raise DataError("no `<!-- include: FILE -->` … `<!-- end include -->` block", path=page,

@@ -69,6 +69,36 @@ def test_page_without_blocks_is_an_error(tmp_path: Path, capsys: pytest.CaptureF
     assert str(page) in err and "no `<!-- include: FILE -->`" in err and page.read_text() == "# nothing\n"
 
 
+@pytest.mark.parametrize(("broken", "message"), [
+    (PAGE.replace("old table\n<!-- end include -->", "old table"), "block at line 3 has no `<!-- end include -->` "
+                                                                  "before the next block \\(line 8\\)"),
+    (PAGE.replace("<!-- include: results/other.md -->\n", ""), "`<!-- end include -->` at line 9 closes no"),
+    (PAGE.replace("<!-- end include -->\ntail", "tail"), "block at line 9 has no `<!-- end include -->`$"),
+])
+def test_a_block_left_open_or_an_end_without_a_block_is_refused_and_the_page_kept(tmp_path: Path, broken: str,
+                                                                                  message: str) -> None:
+    """A block without its end marker would swallow the text up to the next block's end: refused, by line."""
+    page = tmp_path / "README.md"
+    page.write_text(broken)
+    _write(tmp_path, "table.md", "new")
+    _write(tmp_path, "other.md", "more")
+    with pytest.raises(DataError, match=message.replace("$", r"\. Fix")):
+        update_page(page)
+    assert page.read_text() == broken
+
+
+def test_an_unreadable_page_or_included_file_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["readme", str(tmp_path / "READMEE.md")]) == 2
+    assert "READMEE.md: cannot read the page" in capsys.readouterr().err
+    page = tmp_path / "README.md"
+    page.write_text(PAGE)
+    _write(tmp_path, "other.md", "more")
+    (tmp_path / "results" / "table.md").write_bytes(b"\x89PNG\r\n\x1a\n\xff\xfe")
+    assert main(["readme", str(page)]) == 2
+    assert "table.md: cannot read the included file as UTF-8 text" in capsys.readouterr().err
+    assert page.read_text() == PAGE
+
+
 @pytest.mark.parametrize("page", ["README.md", "docs/measurements.md", "docs/runs.md"])
 def test_the_page_holds_the_current_text_of_every_committed_file_it_includes(page: str) -> None:
     """Blocks of files under docs/ (committed, unlike results/) match those files: `g2a readme PAGE` was rerun."""
