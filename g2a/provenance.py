@@ -42,15 +42,17 @@ def code_version() -> str:
 
 # sources whose change reruns a rule kind (README, "What triggers a rerun")
 RULE_SOURCES = {
-    "synth": ["synth", "io.py"],
+    "synth": ["synth", "data/spec.py", "io.py"],  # spec.py: the sequences and lists it renders
     # what `g2a prepare` runs (data/prepare.py's imports), not the montage or palette helpers beside it
     "prepare": ["data/prepare.py", "data/images.py", "data/layouts.py", "data/spec.py", "data/store.py", "io.py"],
     "inspect": ["data/inspect.py", "data/images.py", "data/layouts.py", "data/spec.py", "data/palette.py", "io.py"],
+    # train/settings.py: the network a checkpoint is rebuilt as (model_settings)
     "pseudolabel": ["pseudolabel.py", "inference.py", "models", "augment.py", "data/shard.py", "data/store.py",
-                    "device.py"],
+                    "device.py", "train/settings.py"],
     "train": ["train", "models", "mixview.py", "losses.py", "augment.py", "data/shard.py", "data/store.py",
               "device.py", "distributed.py"],
-    "eval": ["evaluate.py", "metrics.py", "inference.py", "models", "augment.py", "data/store.py", "device.py"],
+    "eval": ["evaluate.py", "metrics.py", "inference.py", "models", "augment.py", "data/store.py", "device.py",
+             "train/settings.py"],
     "shard_quality": ["evaluate.py", "metrics.py", "data/shard.py", "data/store.py"],
     # the paper's tables and figures, and the report's: what reads eval CSVs and draws (the qualitative figure
     # also predicts, so its rule hashes "eval" too)

@@ -172,7 +172,14 @@ def test_pseudolabel_jobs_pass_every_option_so_a_chains_override_wins() -> None:
         "--confidence 0.9 --scales 1.0 1.25 --hflip")
 
 
-GLUE = {"errors.py", "provenance.py"}  # what every command imports and no computed value depends on
+# what every command imports and no computed value depends on: errors, and how outputs are written and recorded
+GLUE = {"errors.py", "provenance.py", "io.py", "trace.py"}
+# each kind's command module, whose g2a imports (transitively) its RULE_SOURCES must hold, but for what the
+# module holds for another kind (evaluate.py scores label shards too); shard_quality's and the tables' modules
+# serve several kinds, so their lists are checked by the edits below
+ENTRY_MODULES = {"synth": ("synth/__init__.py", set()), "prepare": ("data/prepare.py", set()),
+                 "inspect": ("data/inspect.py", set()), "pseudolabel": ("pseudolabel.py", set()),
+                 "train": ("train/stage.py", set()), "eval": ("evaluate.py", {"data/shard.py"})}
 
 
 def imported_sources(package: Path, module: str) -> set[str]:
@@ -189,6 +196,10 @@ def imported_sources(package: Path, module: str) -> set[str]:
     return found
 
 
+def _files(path: Path) -> list[Path]:
+    return sorted(path.rglob("*.py")) if path.is_dir() else [path]
+
+
 def test_each_rule_kind_hashes_the_sources_it_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Editing a table's code reruns the tables, not the training; editing training reruns no table."""
     import shutil
@@ -198,15 +209,19 @@ def test_each_rule_kind_hashes_the_sources_it_runs(tmp_path: Path, monkeypatch: 
     for kind, entries in provenance.RULE_SOURCES.items():
         missing = [entry for entry in entries if not (provenance._PACKAGE_DIR / entry).exists()]
         assert not missing, f"RULE_SOURCES[{kind!r}] names sources that are not in g2a/: {missing}"
-    for kind, module in (("prepare", "data/prepare.py"), ("inspect", "data/inspect.py")):  # listed file by file
-        assert imported_sources(provenance._PACKAGE_DIR, module) <= set(provenance.RULE_SOURCES[kind]), kind
+    for kind, (module, elsewhere) in ENTRY_MODULES.items():
+        listed = {str(file.relative_to(provenance._PACKAGE_DIR))
+                  for entry in provenance.RULE_SOURCES[kind] for file in _files(provenance._PACKAGE_DIR / entry)}
+        unhashed = imported_sources(provenance._PACKAGE_DIR, module) - listed - elsewhere
+        assert not unhashed, f"RULE_SOURCES[{kind!r}] lacks {sorted(unhashed)}, which {module} imports"
     copy = tmp_path / "g2a"
     shutil.copytree(provenance._PACKAGE_DIR, copy, ignore=shutil.ignore_patterns("__pycache__"))
     monkeypatch.setattr(provenance, "_PACKAGE_DIR", copy)
     before = {kind: provenance.source_hash(kind) for kind in provenance.RULE_SOURCES}
     for edited, changed in (("claims.py", {"tables"}), ("train/schedule.py", {"train"}),
                             ("data/store.py", {"prepare", "pseudolabel", "train", "eval", "shard_quality"}),
-                            ("data/inspect.py", {"inspect"}), ("data/images.py", {"prepare", "inspect"})):
+                            ("data/inspect.py", {"inspect"}), ("data/images.py", {"prepare", "inspect"}),
+                            ("train/settings.py", {"pseudolabel", "train", "eval"})):
         with open(copy / edited, "a") as handle:
             handle.write("\n# edited\n")
         after = {kind: provenance.source_hash(kind) for kind in provenance.RULE_SOURCES}
