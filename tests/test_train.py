@@ -68,6 +68,22 @@ def test_settings_reject_unknown_keys_and_bad_values() -> None:
         stage_settings({"mixview_teacher": "student"})
 
 
+@pytest.mark.parametrize(("values", "message"), [
+    ({"hflip": "false"}, "train.hflip is 'false', not true or false"),  # a truthy string would flip
+    ({"iterations": "100"}, "train.iterations is '100', not a whole number"),
+    ({"iterations": 10.5}, "train.iterations is 10.5, not a whole number"),
+    ({"color_jitter": 0.5}, "train.color_jitter is 0.5, not a list of 3 numbers"),
+    ({"scale": [0.5, "1"]}, r"train.scale is \[0.5, '1'\], not a list of 2 numbers"),
+    ({"lr": True}, "train.lr is True, not a number"),
+    ({"amp": 16}, "train.amp is 16, not a string or null"),
+])
+def test_settings_of_the_wrong_kind_are_refused_by_key(values: dict, message: str) -> None:
+    """A job's --settings JSON is not checked by the config's schema: its values are typed here."""
+    with pytest.raises(ConfigError, match=message):
+        stage_settings(values)
+    assert stage_settings({"lr": 1, "amp": None, "scale": [0.5, 1]}).lr == 1  # a whole number is a number
+
+
 def test_a_forward_pass_of_one_image_is_refused_before_batchnorm_fails_on_it(tmp_path: Path) -> None:
     """The labelled batch and the mixed samples go through the model together: their sum must be 2 or more."""
     with pytest.raises(ConfigError, match=r"train.batch_labelled is 1 and no unlabelled batch .* two images"):

@@ -140,10 +140,36 @@ def _build(cls: type, values: dict[str, Any], where: str) -> Any:
         raise ConfigError(f"unknown key(s) {', '.join(f'{where}.{k}' for k in unknown)}",
                           fix=f"known keys: {', '.join(sorted(names))}")
     values = dict(values)
+    types = {f.name: str(f.type) for f in dataclasses.fields(cls)}
+    for key, value in values.items():
+        if not _has_type(value, types[key]):
+            raise ConfigError(f"{where}.{key} is {value!r}, not {_TYPE_WORDS.get(types[key], types[key])}",
+                              fix=f"give {where}.{key} a value of that kind (the config's schema lists each)")
     for key in ("color_jitter", "scale"):
         if key in values:
             values[key] = tuple(float(v) for v in values[key])
     return cls(**values)
+
+
+_TYPE_WORDS = {"int": "a whole number", "float": "a number", "bool": "true or false", "str": "a string",
+               "str | None": "a string or null", "tuple[float, float]": "a list of 2 numbers",
+               "tuple[float, float, float]": "a list of 3 numbers"}
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _has_type(value: Any, annotation: str) -> bool:
+    """Whether a settings value (from the config or a job's --settings JSON) is of its field's type: the
+    string "false" for a flag, or "100" for a count, would otherwise be taken as they are."""
+    if annotation.startswith("tuple["):
+        return (isinstance(value, list | tuple) and len(value) == annotation.count("float")
+                and all(_is_number(v) for v in value))
+    checks = {"int": lambda v: isinstance(v, int) and not isinstance(v, bool), "float": _is_number,
+              "bool": lambda v: isinstance(v, bool), "str": lambda v: isinstance(v, str),
+              "str | None": lambda v: v is None or isinstance(v, str)}
+    return checks[annotation](value)
 
 
 def model_settings(values: dict[str, Any] | None) -> ModelSettings:
