@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from collections.abc import Callable
 from pathlib import Path
 
@@ -31,6 +32,15 @@ KIND_OPTIONS = {
 }
 
 
+# what each kind cannot do without (a table of nothing is refused before any work), and the kinds with a figure
+REQUIRED = {"main": ("run",), "generalisation": ("run",), "ablations": ("run",), "adaptability": ("curve",),
+            "progression": ("stage",), "per-class": ("eval", "shares"), "claims": ("run",),
+            "qualitative": ("model", "store", "dataset", "plot"), "index": ("section", "markdown")}
+FIGURES = {"main", "ablations", "adaptability", "progression", "qualitative"}
+# options naming one file per NAME: a name given twice would keep one file while the record names both
+_UNIQUE_NAMES = ("run", "ablation", "curve", "stage", "eval", "model")
+
+
 def _pairs(texts: list[str], what: str) -> list[tuple[str, str]]:
     """'NAME=VALUE' arguments as (name, value), in the order given."""
     pairs = []
@@ -46,6 +56,24 @@ def _runs(texts: list[str]):
     from g2a.paper import Runs
 
     return [Runs(name, tuple(Path(p) for p in value.split(","))) for name, value in _pairs(texts, "--run")]
+
+
+def check_kind_needs(args: argparse.Namespace) -> None:
+    """G2AError, before any work, for a kind missing an option it needs, a --plot for a kind without a figure,
+    a NAME given twice, or --config to claims without --parts-from-config (which alone reads it)."""
+    flags = [f"--{name.replace('_', '-')}" for name in REQUIRED[args.kind] if not getattr(args, name)]
+    if flags:
+        raise G2AError(f"`g2a paper {args.kind}` needs {' and '.join(flags)}", fix="see `g2a paper --help`")
+    if args.plot and args.kind not in FIGURES:
+        raise G2AError(f"`g2a paper {args.kind}` makes no figure: leave out --plot")
+    for option in _UNIQUE_NAMES:
+        names = [name for name, _ in _pairs(getattr(args, option), f"--{option}")]
+        if repeated := sorted({name for name in names if names.count(name) > 1}):
+            raise G2AError(f"--{option} names {', '.join(map(repr, repeated))} twice", fix="give each a name of its "
+                           "own (a run's seeds go in one --run NAME=CSV,CSV,...)")
+    if args.kind == "claims" and not args.parts_from_config and args.config != args.kind_option_defaults["config"]:
+        raise G2AError("claims reads --config only with --parts-from-config",
+                       fix="add --parts-from-config, or leave --config out")
 
 
 def register_paper(sub: argparse._SubParsersAction, add_config: AddConfig) -> None:
@@ -114,13 +142,13 @@ def _provenance(args: argparse.Namespace) -> dict[str, str]:
     where the kind reads it)."""
     from g2a.provenance import table_provenance
 
-    options = sorted(KIND_OPTIONS[args.kind] - TABLE_OUTPUTS)
+    options = sorted(KIND_OPTIONS[args.kind] - TABLE_OUTPUTS - (set() if _reads_config(args) else {"config"}))
     files: list[str] = []
     for option in (o for o in _FILE_OPTIONS if o in options):
         files += [path for _, value in _pairs(getattr(args, option), f"--{option}") for path in value.split(",")]
     if "shares" in options and args.shares:
         files.append(args.shares)
-    if args.kind == "qualitative" or (args.kind == "claims" and args.parts_from_config):
+    if _reads_config(args):
         from g2a.config import planned_config
 
         files.append(str(planned_config(Path(args.config))))  # the file read: in a workflow job, its snapshot
@@ -128,11 +156,16 @@ def _provenance(args: argparse.Namespace) -> dict[str, str]:
     return table_provenance({"kind": args.kind, **{o: getattr(args, o) for o in options}}, files, sources)
 
 
+def _reads_config(args: argparse.Namespace) -> bool:
+    return args.kind == "qualitative" or (args.kind == "claims" and args.parts_from_config)
+
+
 def run_paper(args: argparse.Namespace) -> int:
     from g2a.io import atomic_path
     from g2a.report import markdown_table, write_table
 
     check_kind_options(args, args.kind_option_defaults)
+    check_kind_needs(args)
     if args.kind == "qualitative":
         return _qualitative(args, _provenance(args))
     if args.kind == "index":
@@ -145,9 +178,7 @@ def run_paper(args: argparse.Namespace) -> int:
     if args.markdown:
         with atomic_path(args.markdown) as tmp:
             tmp.write_text(text)
-    if args.plot:
-        if plot is None:
-            raise G2AError(f"`g2a paper {args.kind}` makes no figure: leave out --plot")
+    if args.plot and plot is not None:  # a kind without a figure was refused --plot before any work
         plot(Path(args.plot), provenance)
     print(text, end="")
     return 0
@@ -187,9 +218,12 @@ def _adaptability(args: argparse.Namespace):
     curves: dict[str, dict[float, Path]] = {}
     for key, path in _pairs(args.curve, "--curve"):
         method, sep, height = key.rpartition("@")
-        if not sep:
-            raise G2AError(f"--curve {key!r} is not METHOD@HEIGHT=CSV")
-        curves.setdefault(method, {})[float(height)] = Path(path)
+        try:
+            if not sep or not method:
+                raise ValueError(key)
+            curves.setdefault(method, {})[float(height)] = Path(path)
+        except ValueError:
+            raise G2AError(f"--curve {key}={path} is not METHOD@HEIGHT=CSV (HEIGHT a number, in metres)") from None
     table = adaptability_table(curves)
     return table, lambda out, provenance: plot_adaptability(table, out, provenance)
 
@@ -198,7 +232,11 @@ def _progression(args: argparse.Namespace):
     from g2a.figures import plot_progression
     from g2a.paper import progression_table, read_scores
 
-    stages = {int(i): Path(p) for i, p in _pairs(args.stage, "--stage")}
+    try:
+        stages = {int(i): Path(p) for i, p in _pairs(args.stage, "--stage")}
+    except ValueError:
+        raise G2AError("--stage I=CSV needs a whole number I (the stage N_I)", fix="e.g. --stage 3=eval_N3.csv") \
+            from None
     table = progression_table(stages)
     scores = read_scores([stages[max(stages)]])
     heights = dict(zip(scores.sequences, scores.heights, strict=True))
@@ -208,8 +246,6 @@ def _progression(args: argparse.Namespace):
 def _per_class(args: argparse.Namespace):
     from g2a.paper import per_class_table
 
-    if not args.shares:
-        raise G2AError("per-class needs --shares (results/<dataset>/inspect/summary.json)")
     try:
         summary = json.loads(Path(args.shares).read_text())
     except (OSError, json.JSONDecodeError) as error:
@@ -273,11 +309,8 @@ def _config_parts(args: argparse.Namespace) -> tuple[dict[int, str], dict[str, s
 
 def _qualitative(args: argparse.Namespace, provenance: dict[str, str]) -> int:
     from g2a.config import dataset_spec, load_config
-    from g2a.figures import qualitative_figure
-
-    if not args.plot or not args.dataset:
-        raise G2AError("qualitative needs --dataset and --plot")
     from g2a.device import resolve_device, set_threads
+    from g2a.figures import qualitative_figure
 
     config = load_config(args.config)
     spec = dataset_spec(config, args.dataset)
@@ -296,15 +329,14 @@ def _index(args: argparse.Namespace) -> int:
     """One Markdown page: each section's table inline, each figure as an image beside the page."""
     from g2a.io import atomic_path
 
-    if not args.markdown:
-        raise G2AError("index needs --markdown (the page to write)")
     out = Path(args.markdown)
     parts = ["# The paper's tables and figures", ""]
     for title, file in _pairs(args.section, "--section"):
         path = Path(file)
         if not path.is_file():
             raise G2AError(f"section {title!r}: {path} not found", fix="build it first (snakemake makes it)")
-        body = f"![{title}]({path.name})" if path.suffix == ".png" else path.read_text().rstrip()
+        link = Path(os.path.relpath(path.resolve(), out.resolve().parent)).as_posix()  # from the page's folder
+        body = f"![{title}]({link})" if path.suffix == ".png" else path.read_text().rstrip()
         parts += [f"## {title}", "", body, ""]
     with atomic_path(out) as tmp:
         tmp.write_text("\n".join(parts))

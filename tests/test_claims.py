@@ -165,8 +165,9 @@ def test_cli_takes_claim_4s_parts_from_the_config_for_the_ablations_given(tmp_pa
     assert main(["paper", "claims", "--config", str(path), *runs_, "--parts-from-config", "--dataset", "airs",
                  "--markdown", str(out)]) == 0
     assert "| +11.1% | +16.9% | no |" in out.read_text()  # AIRs-Street's own (datasets.airs.claims)
-    assert main(["paper", "claims", "--config", str(path), *runs_, *ablations, "--markdown", str(out)]) == 0
+    assert main(["paper", "claims", *runs_, *ablations, "--markdown", str(out)]) == 0
     assert "4. " not in out.read_text()  # without the flag, no parts: no claim 4
+    assert main(["paper", "claims", "--config", str(path), *runs_, "--markdown", str(out)]) == 2  # not read
 
 
 @pytest.mark.parametrize(("text", "message"), [

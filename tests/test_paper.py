@@ -458,6 +458,37 @@ def test_an_option_the_kind_does_not_read_is_refused(tmp_path: Path, capsys: pyt
     assert main(["paper", "progression", "--stage", f"1={go}"]) == 0
 
 
+def test_what_a_kind_needs_and_malformed_names_are_refused_before_any_output(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """No option to build from, a name given twice (one file kept, both recorded), a stage or a height that is no
+    number, or --plot to a kind without a figure: one line each, and nothing written."""
+    go = write_eval(tmp_path / "go.csv", {2: 0.5, 3: 0.4})
+    out = ["--csv", str(tmp_path / "t.csv"), "--markdown", str(tmp_path / "t.md")]
+    for args, message in ((["progression"], "`g2a paper progression` needs --stage"),
+                          (["adaptability"], "needs --curve"), (["per-class"], "needs --eval and --shares"),
+                          (["qualitative", "--plot", "q.png"], "needs --model and --store and --dataset"),
+                          (["main", "--run", f"Ground-only={go}", "--run", f"Ground-only={go}"],
+                           "--run names 'Ground-only' twice"),
+                          (["progression", "--stage", f"N3={go}"], "--stage I=CSV needs a whole number I"),
+                          (["adaptability", "--curve", f"Ours@top={go}"], "is not METHOD@HEIGHT=CSV"),
+                          (["generalisation", "--run", f"Ground-only={go}", "--plot", str(tmp_path / "g.png")],
+                           "makes no figure")):
+        capsys.readouterr()
+        assert main(["paper", *args, *(out if args[0] != "qualitative" else [])]) == 2, args
+        assert message in capsys.readouterr().err, args
+        assert not list(tmp_path.glob("t.*")) and not (tmp_path / "g.png").exists(), args
+
+
+def test_the_index_links_a_figure_from_the_pages_folder(tmp_path: Path) -> None:
+    figure = tmp_path / "report" / "plot.png"
+    figure.parent.mkdir()
+    figure.write_bytes(b"png")
+    page = tmp_path / "paper" / "index.md"
+    page.parent.mkdir()
+    assert main(["paper", "index", "--section", f"Fig={figure}", "--markdown", str(page)]) == 0
+    assert "![Fig](../report/plot.png)" in page.read_text()
+
+
 def test_runs_on_other_heights_are_not_compared(tmp_path: Path) -> None:
     """A run evaluated on other flight heights than Ground-only would get a mean and a top over other heights."""
     go = write_eval(tmp_path / "go.csv", {2: 0.5, 3: 0.4})
