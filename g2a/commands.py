@@ -359,14 +359,15 @@ def run_eval_shards(args: argparse.Namespace) -> int:
     from g2a.io import atomic_path
     from g2a.report import markdown_table
 
-    classes, shards = _spec(args).classes, [Path(shard) for shard in args.shard]
+    spec = _spec(args)
+    classes, shards = spec.classes, [Path(shard) for shard in args.shard]
     if args.markdown:  # the walk of a chain's labels reads the stages from the names: check them before the work
         for shard in shards:
             if not SHARD_NAME.fullmatch(shard.stem):
                 raise G2AError("--markdown walks a chain's shards by their names, X<i>_by_N<j>.h5, and this one "
                                "is not named so", path=shard, fix="leave out --markdown, or give a chain's shards")
     rows = [evaluate_shard(shard, classes) for shard in shards]
-    write_shard_quality_csv(Path(args.out), rows, shards)
+    write_shard_quality_csv(Path(args.out), rows, shards, spec.name, classes)
     for row in rows:
         print(f"{row['shard']:>12}  {row['height']:>5}  mIoU {row['miou']:.4f}  coverage {row['coverage']:.3f}")
     if args.markdown:

@@ -89,12 +89,14 @@ def write_eval_csv(path: Path, rows: list[dict[str, Any]], checkpoint: Path, mod
     return _write_rows(path, [{"model": model_name, **row} for row in rows], attrs)
 
 
-def write_shard_quality_csv(path: Path, rows: list[dict[str, Any]], shards: Sequence[Path]) -> Path:
-    """Write `evaluate_shard` rows as CSV, a first `#` line recording the shards measured."""
+def write_shard_quality_csv(path: Path, rows: list[dict[str, Any]], shards: Sequence[Path], dataset: str,
+                            classes: Sequence[str]) -> Path:
+    """Write `evaluate_shard` rows as CSV, a first `#` line recording the shards measured and the class names
+    that head its IoU columns."""
     from g2a.trace import current_hash  # recorded as `g2a provenance` checks it (an HDF5 file's content hash)
 
-    attrs = provenance_attrs(kind="shard_quality", config={}, inputs={str(shard): current_hash(shard)
-                                                                      for shard in shards})
+    attrs = provenance_attrs(kind="shard_quality", config={"dataset": dataset, "classes": list(classes)},
+                             inputs={str(shard): current_hash(shard) for shard in shards})
     return _write_rows(path, rows, attrs)
 
 

@@ -75,7 +75,8 @@ def source_hash(kind: str) -> str:
 
 # which sources decide an output kind (for its record; the rules' own params use `source_hash` directly)
 KIND_SOURCES = {"frame_store": "prepare", "label_shard": "pseudolabel", "checkpoint": "train", "eval": "eval",
-                "shard_quality": "shard_quality", "table": "tables"}
+                "shard_quality": "shard_quality", "table": "tables", "training_curve": "train",
+                "inspect": "inspect"}
 
 
 @functools.cache

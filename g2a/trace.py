@@ -56,7 +56,7 @@ def _read_record(path: Path) -> Record:
         details = {k: attrs.get(k) for k in ("height", "dataset") if k in attrs}
         return Record(path, str(attrs.get("g2a_kind")), str(attrs.get("g2a_version")),
                       str(attrs.get("config_sha256", "")), json.loads(attrs.get("inputs_json", "{}")), details)
-    if path.suffix in (".csv", ".png"):
+    if path.suffix in (".csv", ".png", ".json"):
         attrs = json.loads(_text_record(path))
         return Record(path, attrs["g2a_kind"], attrs["g2a_version"], attrs["config_sha256"],
                       json.loads(attrs["inputs_json"]))
@@ -69,7 +69,13 @@ def _read_record(path: Path) -> Record:
 
 
 def _text_record(path: Path) -> str:
-    """The provenance JSON of a CSV (its first `#` line) or of a PNG (its text chunk)."""
+    """The provenance JSON of a CSV (its first `#` line), of a PNG (its text chunk) or of a JSON summary (its
+    `provenance` key)."""
+    if path.suffix == ".json":
+        summary = json.loads(path.read_text())
+        if not isinstance(summary, dict) or "provenance" not in summary:
+            raise NotG2AOutputError("JSON file has no g2a provenance", path=path)
+        return json.dumps(summary["provenance"])
     if path.suffix == ".png":
         from PIL import Image
 
@@ -139,7 +145,7 @@ def trace(path: Path, indent: int = 0, seen: set[Path] | None = None, verify: bo
             continue
         try:
             lines.extend(trace(source, indent + 1, seen, verify))
-        except NotG2AOutputError:  # an input without a record of its own (a weights file, a curve): a leaf
+        except NotG2AOutputError:  # an input without a record of its own (a weights file, a list): a leaf
             lines.append(f"{pad}  {source}  [no g2a record; unchanged, sha256 {now[:12]}]")
         except G2AError as error:  # a g2a output whose record is damaged: shown, the trace goes on
             lines.append(f"{pad}  {source}  [unreadable: {error.message}]")

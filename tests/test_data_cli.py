@@ -41,6 +41,11 @@ def test_prepare_and_inspect(airsim_config: tuple[Path, Path], tmp_path: Path,
     report = json.loads(summary.read_text())
     assert Path(report["montage"]) == tmp_path / "results" / "fixture" / "inspect" / "montage.png"
     assert Path(report["montage"]).is_file()
+    from g2a.trace import read_record
+
+    montage, described = read_record(Path(report["montage"])), read_record(summary)  # both record their data
+    assert montage.kind == described.kind == "inspect" and montage.inputs == described.inputs
+    assert sorted(Path(p).name for p in montage.inputs) == ["car00.csv", "uav02.csv", "uav03.csv", "uav_test2.csv"]
 
 
 def _one_line_error(argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 
 import numpy as np
 import pytest
-from fixtures import fixture_config, make_airs_fixture, make_airsim_fixture, write_config
+from fixtures import AIRSIM_CLASSES, fixture_config, make_airs_fixture, make_airsim_fixture, write_config
 
 from g2a.cli import main
 from g2a.data.shard import write_label_shard
@@ -79,6 +80,8 @@ def test_the_cli_writes_rows_with_provenance_and_a_table_per_height(tmp_path: Pa
     assert main([*args, *[a for s in shards for a in ("--shard", str(s))]]) == 0
     lines = out.read_text().splitlines()
     assert lines[0].startswith("# g2a provenance:") and all(str(s) in lines[0] for s in shards)
+    record = json.loads(lines[0].removeprefix("# g2a provenance: "))
+    assert json.loads(record["config_json"]) == {"dataset": "fixture", "classes": list(AIRSIM_CLASSES)}  # its columns
     rows = list(csv.DictReader(lines[1:]))
     assert [r["shard"] for r in rows] == ["X2_by_N1", "X3_by_N2", "X2_by_N2"]
     assert float(rows[0]["miou"]) == 0.0 and float(rows[1]["miou"]) == pytest.approx(1.0)

@@ -223,7 +223,7 @@ def test_a_state_of_other_training_code_or_settings_is_not_resumed(tmp_path: Pat
     out = capsys.readouterr().out
     assert "ignoring training state" in out and "resuming" not in out
     assert ("trained on cuda, this run trains on cpu" in out) == (change == "device")
-    assert len(crashed.curve.read_text().splitlines()) == 2 and crashed.checkpoint.is_file()
+    assert len(read_curve(crashed.curve)) == 1 and crashed.checkpoint.is_file()
     assert [row["attempt"] for row in read_curve(crashed.curve)] == ["1"]  # a new first attempt, not a resume
     (aside,) = crashed.state.parent.glob(crashed.state.name + ".previous*")
     kept = torch.load(aside, map_location="cpu", weights_only=True)  # not overwritten
@@ -286,9 +286,14 @@ def test_supervised_only_stage_learns_a_fixed_batch(tmp_path: Path) -> None:
                              color_jitter=(0.0, 0.0, 0.0), checkpoint_every=100)
     job = _job(tmp_path, "sup")
     train_stage(data, settings, MODEL, job, CPU)
-    rows = [line.split(",") for line in job.curve.read_text().splitlines()[1:]]
+    rows = [line.split(",") for line in job.curve.read_text().splitlines()[2:]]  # after provenance and header
     first, last = float(rows[0][1]), float(rows[-1][1])
     assert last < 0.8 * first, (first, last)
+    from g2a.trace import read_record
+
+    record, trained = read_record(job.curve), read_record(job.checkpoint)  # the curve records its training
+    assert record.kind == "training_curve" and (record.config_sha256, record.inputs) == (trained.config_sha256,
+                                                                                         trained.inputs)
 
 
 def test_scale_changes_what_a_stage_trains_on(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -7,6 +7,7 @@ sum to 1. `overall` pools every labelled list read (all heights and the test seq
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,7 +20,7 @@ from g2a.data.images import image_size, load_image, load_label
 from g2a.data.layouts import FrameRef, check_root, listed_csv, read_frame_list
 from g2a.data.palette import IGNORE_COLOUR, colorize
 from g2a.data.spec import DatasetSpec, FrameList, HeightSpec
-from g2a.io import atomic_path
+from g2a.io import atomic_path, sha256_file
 
 PAD = 4
 SWATCH = 12
@@ -123,8 +124,23 @@ def inspect_dataset(spec: DatasetSpec, montage_path: Path) -> dict[str, Any]:
         report["test"] = {**_list_entry(lists, spec.test), **_shares(spec, counts)}
         rows.append((f"test\n{spec.test.name}", _middle(lists.refs(spec.test))))
     report["overall"] = {"share_lists": sorted(used), **_shares(spec, pooled)}
-    report["montage"] = str(write_montage(spec, rows, Path(montage_path)))
+    report["provenance"] = inspect_provenance(spec)
+    report["montage"] = str(write_montage(spec, rows, Path(montage_path), report["provenance"]))
     return report
+
+
+def inspect_provenance(spec: DatasetSpec) -> dict[str, str]:
+    """What the summary and the montage record: the data set's entry they describe and its frame lists' CSVs
+    (the images are the lists' rows; `prepare`'s stores record every frame's bytes)."""
+    from g2a.data.layouts import csv_path
+    from g2a.provenance import provenance_attrs
+
+    config = {"dataset": spec.name, "layout": spec.layout, "root": str(spec.root), "classes": list(spec.classes),
+              "ignore_index": spec.ignore_index, "palette": [list(rgb) for rgb in spec.palette],
+              "resolution": list(spec.resolution)}
+    csvs = [csv_path(spec, fl) for fl in spec.frame_lists()]
+    return provenance_attrs(kind="inspect", config=config,
+                            inputs={str(path): sha256_file(path) for path in csvs if path.is_file()})
 
 
 def _pool(lists: _Lists, share_lists: list[FrameList], pooled: np.ndarray, used: set[str]) -> np.ndarray:
@@ -209,8 +225,10 @@ def montage_layout(spec: DatasetSpec, row_texts: list[str], font: Any = None) ->
                          legend_entry_w=entry_w, legend_row_h=SWATCH + PAD)
 
 
-def write_montage(spec: DatasetSpec, rows: list[tuple[str, FrameRef | None]], path: Path) -> Path:
-    """Draw one row per (text, frame): text, image, coloured label; then a class-colour legend; write PNG."""
+def write_montage(spec: DatasetSpec, rows: list[tuple[str, FrameRef | None]], path: Path,
+                  provenance: dict[str, str] | None = None) -> Path:
+    """Draw one row per (text, frame): text, image, coloured label; then a class-colour legend; write PNG (with
+    `provenance` in its text chunk, as the figures have theirs)."""
     font = default_font()
     layout = montage_layout(spec, [text for text, _ in rows], font)
     canvas = Image.new("RGB", (layout.width, layout.height), BACKGROUND)
@@ -227,8 +245,15 @@ def write_montage(spec: DatasetSpec, rows: list[tuple[str, FrameRef | None]], pa
             coloured = colorize(label, spec.palette, spec.ignore_index)
             canvas.paste(Image.fromarray(coloured), (layout.label_left, top))
     _draw_legend(draw, spec, layout, font)
+    from PIL.PngImagePlugin import PngInfo
+
+    from g2a.provenance import PNG_PROVENANCE_KEY
+
+    info = PngInfo()
+    if provenance:
+        info.add_text(PNG_PROVENANCE_KEY, json.dumps(provenance, sort_keys=True))
     with atomic_path(path) as tmp:
-        canvas.save(tmp, format="PNG")
+        canvas.save(tmp, format="PNG", pnginfo=info)
     return path
 
 

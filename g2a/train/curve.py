@@ -10,6 +10,7 @@ others do not, a resumed stage's included.
 from __future__ import annotations
 
 import csv
+import json
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
@@ -20,9 +21,11 @@ CURVE_TIMING_FIELDS = ("images_per_s", "seconds", "attempt", "earlier_attempts_s
 CURVE_FIELDS = ("iteration", "loss", "loss_supervised", "loss_unlabelled", "lambda", "lr", *CURVE_TIMING_FIELDS)
 
 
-def write_curve(path: Path, rows: Iterable[Mapping[str, float]]) -> None:
-    """Write the curve CSV atomically."""
+def write_curve(path: Path, rows: Iterable[Mapping[str, float]], provenance: Mapping[str, str] | None = None) -> None:
+    """Write the curve CSV atomically, a first `# g2a provenance:` line recording where it came from."""
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as handle:
+        if provenance:
+            handle.write(f"# g2a provenance: {json.dumps(dict(provenance), sort_keys=True)}\n")
         writer = csv.DictWriter(handle, fieldnames=CURVE_FIELDS)
         writer.writeheader()
         writer.writerows(rows)

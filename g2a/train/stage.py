@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -45,7 +46,7 @@ from g2a.io import sha256_text
 from g2a.losses import cross_entropy
 from g2a.mixview import apply_mask, class_mix_mask, mixview
 from g2a.models import build_model, checkpoint_provenance, forward_padded, load_trained_state, save_checkpoint
-from g2a.provenance import source_hash
+from g2a.provenance import provenance_attrs, source_hash
 from g2a.train.curve import LOG_EVERY, write_curve
 from g2a.train.pools import EpochSampler, LabelledPool, UnlabelledPool
 from g2a.train.schedule import ema_decay, poly_lr, unlabelled_loss_weight
@@ -419,4 +420,6 @@ def _write_outputs(run: _Run, settings: StageSettings, model_settings: ModelSett
     )
     state = {k: v.detach().cpu().contiguous() for k, v in run.model.state_dict().items()}
     save_checkpoint(job.checkpoint, state, provenance)
-    write_curve(job.curve, run.curve)
+    curve_record = provenance_attrs(kind="training_curve", config=json.loads(provenance["config_json"]),
+                                    inputs=json.loads(provenance["inputs_json"]))
+    write_curve(job.curve, run.curve, {**curve_record, "checkpoint": str(job.checkpoint)})
