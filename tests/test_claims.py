@@ -69,6 +69,19 @@ def test_a_variant_is_kept_only_if_it_leads_ours_by_more_than_ours_spread_over_s
     assert far["holds"] == "yes"
 
 
+def test_ours_below_the_baselines_or_the_papers_top_rai_fails_those_claims(tmp_path: Path) -> None:
+    """The 'no' of claim 3's first rows and of claim 2's top-height RAI (+10 % here against the paper's +47.7 %)."""
+    main = runs(tmp_path, ground_only=GO, pseudo_labeling={2: 0.6, 3: 0.6, 4: 0.6},
+                classmix={2: 0.55, 3: 0.55, 4: 0.55}, ours={2: 0.51, 3: 0.46, 4: 0.44})
+    rows = by_claim(claims_table(main))
+    assert rows["3. Ours above Pseudo-Labeling on the mean over heights"]["holds"] == "no"
+    assert rows["3. Ours above ClassMix on the mean over heights"] == {
+        "claim": "3. Ours above ClassMix on the mean over heights", "measured": "0.470 against 0.550", "paper": "yes",
+        "holds": "no"}
+    top = rows["2. RAI of Ours at the top height (4 m) at least the paper's"]
+    assert (top["measured"], top["paper"], top["holds"]) == ("+10.0%", "+47.7%", "no")
+
+
 def test_the_paper_column_of_claim_3_is_the_data_sets_own(tmp_path: Path) -> None:
     """AIRs-Street's Pseudo-Labeling is level with Ground-only in the paper (Table 4: 0.480 both)."""
     main = runs(tmp_path, ground_only=GO, pseudo_labeling={2: 0.4, 3: 0.4, 4: 0.4}, ours={2: 0.6, 3: 0.6, 4: 0.6})

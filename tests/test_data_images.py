@@ -167,6 +167,16 @@ def test_label_resize_is_nearest(tmp_path: Path) -> None:
     assert np.array_equal(small, label[::2, ::2])
 
 
+def test_label_resize_takes_one_source_pixel_per_pixel_at_any_factor(tmp_path: Path) -> None:
+    """Per-pixel random ids shrunk by 24/10 x 40/17 (windows across pixel edges, unlike the blocks above): each
+    output pixel is the id of the source pixel under its centre, never a blend of ids."""
+    label = RNG.integers(0, 9, size=(24, 40), dtype=np.uint8)
+    small = load_label(write_png(tmp_path / "l.png", label), (10, 17), 9, 9)
+    rows = ((np.arange(10) + 0.5) * 24 / 10).astype(int)
+    cols = ((np.arange(17) + 0.5) * 40 / 17).astype(int)
+    assert np.array_equal(small, label[np.ix_(rows, cols)])
+
+
 def test_colour_label_is_rejected(tmp_path: Path) -> None:
     path = write_png(tmp_path / "rgb_label.png", _rgb())
     text = _message(load_label, path, (24, 40), 9, 9)

@@ -260,8 +260,8 @@ def test_file_size_limit_while_writing_a_shard(tiny: Tiny, tmp_path: Path) -> No
 
 
 def test_file_size_limit_while_writing_a_frame_store(tiny: Tiny, tmp_path: Path) -> None:
-    """Frame stores stream to HDF5 on disk (unlike shards, built in memory): a write past the limit is still one
-    clear error, the older store under the final name is kept and no temporary file is left."""
+    """A frame store, built in memory as a shard is, written past the file-size limit: one clear error, the
+    older store under the final name kept and no temporary file left (prepare's own path, beside the shard's)."""
     out_dir = tmp_path / "frames"
     out_dir.mkdir()
     store = tiny.frames / "uav02.h5"

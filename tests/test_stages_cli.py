@@ -116,6 +116,28 @@ def test_shard_of_another_frame_store_is_refused(tmp_path: Path, capsys: pytest.
     assert not (tmp_path / "N2.pt").exists()
 
 
+def test_pseudolabel_labels_each_frames_with_its_height_and_out(tmp_path: Path,
+                                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """The workflow's form: X_i and the refreshed X_(i-1) by one checkpoint in one call, each --frames with its
+    --height and --out; counts that do not pair up are refused before any shard is written."""
+    from g2a.data.shard import read_label_shard
+
+    common, frames, n1 = _frames_and_ground_model(tmp_path, iterations=1)
+    outs = [tmp_path / "X3_by_N1.h5", tmp_path / "X2_by_N1.h5"]
+    pairs = ["--frames", str(frames / "uav03.h5"), "--height", "3", "--out", str(outs[0]),
+             "--frames", str(frames / "uav02.h5"), "--height", "2", "--out", str(outs[1])]
+    capsys.readouterr()
+    status = main(["pseudolabel", *common, "--checkpoint", str(n1), *pairs[:-2]])
+    assert status == 2 and "give one --height and one --out for each --frames" in capsys.readouterr().err
+    assert not any(out.exists() for out in outs)
+    _run("pseudolabel", *common, "--checkpoint", str(n1), *pairs)
+    heights = [float(read_label_shard(out).attrs["height"]) for out in outs]
+    sizes = [len(read_label_shard(out).labels) for out in outs]
+    from g2a.data.store import read_frame_store
+
+    assert heights == [3.0, 2.0] and sizes == [len(read_frame_store(frames / f"uav0{h}.h5").images) for h in (3, 2)]
+
+
 def test_checkpoint_of_another_dataset_is_refused_by_pseudolabel(tmp_path: Path,
                                                                    capsys: pytest.CaptureFixture[str]) -> None:
     config = str(_config(tmp_path))

@@ -93,7 +93,18 @@ def test_a_setting_that_decides_no_weights_reruns_nothing(finished_run: Path, tm
     forced = snakemake(workdir, "-n", "-p", "-R", "train_2", "--until", "train_2")  # what the job would be given
     assert '"checkpoint_every": 3' in forced.stdout.split("train --config", 1)[1]
     write_config(workdir, train={"lr": 0.02})  # one that does: every training job
-    assert planned_jobs(workdir, TARGET).get("train_4") == 1
+    assert {f"train_{i}" for i in (1, 2, 3, 4)} <= set(planned_jobs(workdir, TARGET))
+
+
+def test_labelling_and_evaluation_options_rerun_what_reads_them(finished_run: Path, tmp_path: Path) -> None:
+    """A pseudo-labelling option relabels every flight height and retrains what trains on the labels (N_1 is
+    kept: it reads none); an eval option rescores without training or labelling anything."""
+    workdir = copy_run(finished_run, tmp_path)
+    write_config(workdir, pseudolabel={"hflip": True})
+    assert planned_jobs(workdir, TARGET) == {"pseudolabel_2": 1, "pseudolabel_3": 1, "pseudolabel_4": 1,
+                                             "train_2": 1, "train_3": 1, "train_4": 1, "eval_4": 1}
+    write_config(workdir, eval={"batch_size": 3})  # the labelling options as the run had them
+    assert planned_jobs(workdir, TARGET) == {"eval_4": 1}
 
 
 def test_a_job_reads_its_runs_config_whatever_the_effective_file_holds_by_then(finished_run: Path,

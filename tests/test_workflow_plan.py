@@ -318,7 +318,8 @@ def test_every_rule_that_runs_a_model_takes_a_model_job_which_the_local_profile_
 
 
 def test_a_frame_stores_param_holds_only_what_the_store_is_made_from(tmp_path: Path) -> None:
-    """A palette colour, synth.workers or another height's list reruns no prepare job; the resolution does."""
+    """A palette colour or another height's list reruns no prepare job; the resolution does (synth.workers,
+    which reruns no synth job either, in the synthetic data's param test below)."""
     from g2a.workflow import prepare_params
 
     config = fixture_config(tmp_path, "airsim", heights=(1, 2, 3, 4))
