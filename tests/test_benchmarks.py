@@ -251,3 +251,24 @@ def test_ground_only_curve_writes_a_config_g2a_accepts(tmp_path: Path, monkeypat
     config = load_config(path)
     assert config["datasets"]["synth"]["synth"]["seed"] == 3 and entry["synth"]["frames_per_height"] == 7
     assert dataset_spec(config, "synth").test is None and entry["root"] == "data/synth"
+
+
+def test_own_wall_subtracts_the_union_of_the_pauses_clipped_to_each_segment(tmp_path: Path) -> None:
+    """Two overlapping pauses count once; a pause across a segment's end counts only inside it; a pause between
+    segments not at all."""
+    own_wall = load("own_wall")
+    segments = tmp_path / "wall.tsv"
+    segments.write_text("start\tend\tseconds\tjobs\toutcome\tcpu\tcommand\n"
+                        "2026-12-20T10:00:00+00:00\t2026-12-20T11:00:00+00:00\t3600\t9\tkilled\tX\tsnakemake\n"
+                        "2026-12-20T12:00:00+00:00\t2026-12-20T12:30:00+00:00\t1800\t5\trunning\tX\tsnakemake\n")
+    log = tmp_path / "pauses.log"
+    log.write_text("2026-12-20 10:10:00 2026-12-20 10:20:00 600 s paused: pytest\n"
+                   "2026-12-20 10:15:00 2026-12-20 10:25:00 600 s paused: ci\n"  # overlaps the first by 5 min
+                   "2026-12-20 10:55:00 2026-12-20 11:05:00 600 s paused: ci\n"  # 5 min inside the first segment
+                   "2026-12-20 11:30:00 2026-12-20 11:40:00 600 s paused: ci\n\n")  # between the segments
+    first, second = own_wall.segments(segments, own_wall.read_pauses(log))
+    assert (first.pauses, first.listed, first.union, first.own) == (3, 1500.0, 1200.0, 2400.0)
+    assert (second.pauses, second.own) == (0, 1800.0)
+    log.write_text("10:10 yesterday\n")
+    with pytest.raises(SystemExit, match="line 1 is not"):
+        own_wall.read_pauses(log)
