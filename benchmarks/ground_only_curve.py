@@ -43,6 +43,7 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--keep-data", action="store_true", help="reuse a world's data and stores if present")
     parser.add_argument("--csv", type=Path, default=None, help="also write every world's eval rows here")
     args = parser.parse_args()
+    args.work = args.work.resolve()  # the commands run in each world's folder: every path given them absolute
     if args.iterations is None:
         config = yaml.safe_load(args.config.read_text())
         normalize_stage_keys(config, args.config)  # `stages: {1: ...}` is stage "1"
@@ -58,6 +59,9 @@ def world_config(args: argparse.Namespace, work: Path, seed: int) -> tuple[Path,
     entry = config["datasets"]["synth"]
     entry["synth"].update(frames_per_height=args.frames, test_frames=0, workers=args.threads, seed=seed)
     entry.pop("test", None)
+    model = config.get("model") or {}
+    if model.get("weights_file"):  # a path relative to where the benchmark started, not to the world's folder
+        model["weights_file"] = str(Path(model["weights_file"]).resolve())
     path = work / "config.yaml"
     path.write_text(yaml.safe_dump(config, sort_keys=False))
     return path, entry

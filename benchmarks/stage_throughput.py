@@ -25,6 +25,7 @@ from g2a.device import set_threads
 from g2a.inference import model_from_checkpoint
 from g2a.models import build_model, checkpoint_provenance, forward_padded, save_checkpoint
 from g2a.pseudolabel import pseudolabel
+from g2a.train.curve import read_curve
 from g2a.train.pools import LabelledPool, UnlabelledPool
 from g2a.train.settings import ModelSettings, StageSettings
 from g2a.train.stage import StageData, StageJob, train_stage
@@ -73,8 +74,7 @@ def stage_rate(settings: StageSettings, size: tuple[int, int], folder: Path) -> 
     train_stage(data, settings, ModelSettings(), job, torch.device("cpu"))
     elapsed = time.perf_counter() - start
     # the curve's own images/s leaves out model building; use its rows after the first (warm-up) window
-    rows = np.genfromtxt(job.curve, delimiter=",", names=True)
-    rates = np.atleast_1d(rows["images_per_s"])
+    rates = np.array([float(row["images_per_s"]) for row in read_curve(job.curve)])
     return float(np.median(rates[1:])) if rates.size > 1 else settings.iterations * 16 / elapsed
 
 

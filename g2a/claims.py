@@ -93,9 +93,10 @@ def _ours_above_baselines(curves: Mapping[str, Mapping[float, float]], paper: Pa
         other = _mean(curves[baseline])
         rows.append(_row(f"3. Ours above {baseline} on the mean over heights", f"{ours:.3f} against {other:.3f}",
                          "yes", _yes(ours > other)))
-        rows.append(_row(f"3. {baseline} below Ground-only on the mean (the paper: its RAI)",
+        below = paper_rai < 0  # the paper's verdict: below Ground-only, or not (AIRs-Street's Pseudo-Labeling: level)
+        rows.append(_row(f"3. {baseline} {'below' if below else 'not below'} Ground-only on the mean, as in the paper",
                          f"{other:.3f} against {go:.3f} ({rai(other, go):+.1%})", f"{paper_rai:+.1%}",
-                         _yes(other < go)))
+                         _yes((other < go) == below)))
     return rows
 
 

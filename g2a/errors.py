@@ -29,7 +29,7 @@ class DataError(G2AError):
 
 
 class NotG2AOutputError(G2AError):
-    """A readable file that holds no g2a provenance record (a weights file, a list, a config, a training curve)."""
+    """A readable file that holds no g2a provenance record (a weights file, a list, a config)."""
 
 
 class StaleInputError(G2AError):

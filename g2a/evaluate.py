@@ -4,7 +4,6 @@ one confusion matrix per sequence (or shard) -> IoU, mIoU."""
 from __future__ import annotations
 
 import csv
-import json
 import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -23,7 +22,7 @@ from g2a.inference import model_from_checkpoint, predict_batches
 from g2a.io import atomic_path, sha256_file
 from g2a.metrics import ConfusionMatrix, iou_per_class, mean_iou, pixel_accuracy
 from g2a.models import check_compatible
-from g2a.provenance import provenance_attrs
+from g2a.provenance import provenance_attrs, provenance_line
 
 
 @dataclass(frozen=True)
@@ -102,7 +101,7 @@ def write_shard_quality_csv(path: Path, rows: list[dict[str, Any]], shards: Sequ
 
 def _write_rows(path: Path, rows: list[dict[str, Any]], attrs: dict[str, Any]) -> Path:
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as handle:
-        handle.write(f"# g2a provenance: {json.dumps(attrs, sort_keys=True)}\n")
+        handle.write(provenance_line(attrs))
         writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
         writer.writeheader()
         for row in rows:

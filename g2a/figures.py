@@ -31,11 +31,9 @@ def _pyplot() -> Any:
 
 def _save(figure: Any, out: Path, provenance: Mapping[str, str] | None = None) -> Path:
     """Write the figure as PNG (atomically), with the provenance as its text chunk where one is given."""
-    import json
+    from g2a.provenance import png_text
 
-    from g2a.provenance import PNG_PROVENANCE_KEY
-
-    metadata = {PNG_PROVENANCE_KEY: json.dumps(dict(provenance), sort_keys=True)} if provenance else {}
+    metadata = png_text(provenance)
     figure.tight_layout()
     with atomic_path(out) as tmp:
         figure.savefig(tmp, format="png", metadata=metadata)

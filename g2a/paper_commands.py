@@ -71,9 +71,13 @@ def check_kind_needs(args: argparse.Namespace) -> None:
         if repeated := sorted({name for name in names if names.count(name) > 1}):
             raise G2AError(f"--{option} names {', '.join(map(repr, repeated))} twice", fix="give each a name of its "
                            "own (a run's seeds go in one --run NAME=CSV,CSV,...)")
-    if args.kind == "claims" and not args.parts_from_config and args.config != args.kind_option_defaults["config"]:
-        raise G2AError("claims reads --config only with --parts-from-config",
-                       fix="add --parts-from-config, or leave --config out")
+    if args.kind == "claims" and not args.parts_from_config:
+        if args.config != args.kind_option_defaults["config"]:
+            raise G2AError("claims reads --config only with --parts-from-config",
+                           fix="add --parts-from-config, or leave --config out")
+        if args.dataset:
+            raise G2AError("claims reads --dataset only with --parts-from-config",
+                           fix="add --parts-from-config, or give the paper's numbers with --paper")
 
 
 def register_paper(sub: argparse._SubParsersAction, add_config: AddConfig) -> None:
@@ -264,9 +268,6 @@ def _claims(args: argparse.Namespace):
     from g2a.claims import PaperNumbers, claims_table
 
     fields = {f.name for f in dataclasses.fields(PaperNumbers)}
-    if args.dataset and not args.parts_from_config:
-        raise G2AError("claims reads --dataset only with --parts-from-config",
-                       fix="add --parts-from-config, or give the paper's numbers with --paper")
     sampling, without, against, numbers = _config_parts(args) if args.parts_from_config else ({}, {}, {}, {})
     for key, value in _pairs(args.paper, "--paper"):
         if key not in fields:

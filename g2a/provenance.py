@@ -6,7 +6,7 @@ import functools
 import hashlib
 import json
 import subprocess
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +15,17 @@ from g2a.io import sha256_text
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 PNG_PROVENANCE_KEY = "g2a provenance"  # the text chunk of a figure's PNG that holds its provenance
+CSV_PROVENANCE_PREFIX = "# g2a provenance: "  # the first line of a CSV output that holds its provenance
+
+
+def provenance_line(attrs: Mapping[str, Any]) -> str:
+    """The first line of a CSV output (an eval, a table, a curve): its provenance as JSON after a `#`."""
+    return f"{CSV_PROVENANCE_PREFIX}{json.dumps(dict(attrs), sort_keys=True)}\n"
+
+
+def png_text(attrs: Mapping[str, Any] | None) -> dict[str, str]:
+    """The text chunk of a PNG output (a figure, the montage) holding its provenance (none without one)."""
+    return {PNG_PROVENANCE_KEY: json.dumps(dict(attrs), sort_keys=True)} if attrs else {}
 
 
 @functools.cache

@@ -17,9 +17,10 @@ from pathlib import Path
 from g2a.errors import DataError
 from g2a.io import atomic_path
 
-BLOCK = re.compile(r"(<!-- include: (?P<path>[^>]+?) -->\n)(?P<body>(?:(?!<!-- include: ).)*?)(<!-- end include -->)",
-                   re.DOTALL)
-MARKER = re.compile(r"<!-- include: [^>]+? -->|<!-- end include -->")
+# markers are whole lines (a page may mention them in its text); a block's body stops at the next marker line
+BLOCK = re.compile(r"^(<!-- include: (?P<path>[^>\n]+?) -->\n)(?P<body>(?:(?!^<!-- include: ).)*?)"
+                   r"^(<!-- end include -->)$", re.DOTALL | re.MULTILINE)
+MARKER = re.compile(r"^(?:<!-- include: [^>\n]+? -->|<!-- end include -->)$", re.MULTILINE)
 
 
 def check_blocks(text: str, page: Path) -> None:

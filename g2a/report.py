@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import csv
-import json
 import math
 from collections.abc import Mapping
 from pathlib import Path
 
 from g2a.errors import DataError
 from g2a.io import atomic_path
+from g2a.provenance import provenance_line
 
 _EVAL_TEXT_COLUMNS = ("model", "sequence")  # every other column of an eval CSV is a number (empty: none)
 
@@ -72,7 +72,7 @@ def write_table(path: Path, table: list[dict[str, object]], provenance: dict[str
     so each rounds once: rounding to 4 first, then to 3, turned 0.39447 into 0.395."""
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as handle:
         if provenance is not None:
-            handle.write(f"# g2a provenance: {json.dumps(provenance, sort_keys=True)}\n")
+            handle.write(provenance_line(provenance))
         writer = csv.DictWriter(handle, fieldnames=list(table[0]))
         writer.writeheader()
         writer.writerows({k: round(v, 6) if isinstance(v, float) else v for k, v in row.items()} for row in table)

@@ -87,10 +87,12 @@ def _text_record(path: Path) -> str:
             raise NotG2AOutputError("PNG has no g2a provenance", path=path,
                            fix="redraw it with the g2a that made it (snakemake)")
         return text
+    from g2a.provenance import CSV_PROVENANCE_PREFIX
+
     first = path.read_text().split("\n", 1)[0]
-    if not first.startswith("# g2a provenance: "):
+    if not first.startswith(CSV_PROVENANCE_PREFIX):
         raise NotG2AOutputError("CSV has no g2a provenance line", path=path)
-    return first.removeprefix("# g2a provenance: ")
+    return first.removeprefix(CSV_PROVENANCE_PREFIX)
 
 
 def current_hash(path: Path, verify: bool = False) -> str | None:

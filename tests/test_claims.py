@@ -38,9 +38,9 @@ def test_each_claim_of_the_main_table_holds_or_fails_on_its_numbers(tmp_path: Pa
     assert mean_rai["measured"] == "+17.0%" and mean_rai["paper"] == "+20.8%" and mean_rai["holds"] == "no"
     assert rows["2. RAI of Ours at the top height (4 m) at least the paper's"]["holds"] == "yes"  # +50 %
     assert rows["3. Ours above Pseudo-Labeling on the mean over heights"]["holds"] == "yes"
-    pseudo_labeling = rows["3. Pseudo-Labeling below Ground-only on the mean (the paper: its RAI)"]
+    pseudo_labeling = rows["3. Pseudo-Labeling below Ground-only on the mean, as in the paper"]
     assert pseudo_labeling["holds"] == "no" and pseudo_labeling["paper"] == "-7.9%"  # +0.7 % here
-    classmix = rows["3. ClassMix below Ground-only on the mean (the paper: its RAI)"]
+    classmix = rows["3. ClassMix below Ground-only on the mean, as in the paper"]
     assert classmix["holds"] == "yes" and classmix["paper"] == "-62.9%"
     assert rows["5. the Oracle bounds every method at every height"]["holds"] == "yes"
     closed = rows["5. share of the Ground-only to Oracle gap that Ours closes"]
@@ -85,8 +85,11 @@ def test_ours_below_the_baselines_or_the_papers_top_rai_fails_those_claims(tmp_p
 def test_the_paper_column_of_claim_3_is_the_data_sets_own(tmp_path: Path) -> None:
     """AIRs-Street's Pseudo-Labeling is level with Ground-only in the paper (Table 4: 0.480 both)."""
     main = runs(tmp_path, ground_only=GO, pseudo_labeling={2: 0.4, 3: 0.4, 4: 0.4}, ours={2: 0.6, 3: 0.6, 4: 0.6})
-    rows = by_claim(claims_table(main, paper=PaperNumbers(pseudo_labeling_rai=0.0)))
-    assert rows["3. Pseudo-Labeling below Ground-only on the mean (the paper: its RAI)"]["paper"] == "+0.0%"
+    level = by_claim(claims_table(main, paper=PaperNumbers(pseudo_labeling_rai=0.0)))
+    row = level["3. Pseudo-Labeling not below Ground-only on the mean, as in the paper"]
+    assert (row["paper"], row["holds"]) == ("+0.0%", "no")  # -11.1 % here: below, where the paper has it level
+    row = by_claim(claims_table(main))["3. Pseudo-Labeling below Ground-only on the mean, as in the paper"]
+    assert (row["paper"], row["holds"]) == ("-7.9%", "yes")
 
 
 def test_a_dip_at_one_height_or_an_oracle_beaten_fails_its_claim(tmp_path: Path) -> None:
@@ -180,7 +183,8 @@ def test_cli_takes_claim_4s_parts_from_the_config_for_the_ablations_given(tmp_pa
     assert "| +11.1% | +16.9% | no |" in out.read_text()  # AIRs-Street's own (datasets.airs.claims)
     assert main(["paper", "claims", *runs_, *ablations, "--markdown", str(out)]) == 0
     assert "4. " not in out.read_text()  # without the flag, no parts: no claim 4
-    assert main(["paper", "claims", "--config", str(path), *runs_, "--markdown", str(out)]) == 2  # not read
+    for unread in (["--config", str(path)], ["--dataset", "airs"]):  # read only with --parts-from-config
+        assert main(["paper", "claims", *unread, *runs_, "--markdown", str(out)]) == 2
 
 
 @pytest.mark.parametrize(("text", "message"), [

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import socket
@@ -16,6 +15,7 @@ from fixtures import fixture_config, make_airsim_fixture, write_config
 
 from g2a.cli import main
 from g2a.models import load_checkpoint
+from g2a.train.curve import read_curve
 
 pytestmark = pytest.mark.slow
 TESTS = Path(__file__).resolve().parent
@@ -61,8 +61,7 @@ def _torchrun(script: list[str], args: list[str]) -> subprocess.CompletedProcess
 
 
 def _losses(curve: Path) -> list[float]:
-    with open(curve) as handle:
-        return [float(row["loss"]) for row in csv.DictReader(handle)]
+    return [float(row["loss"]) for row in read_curve(curve)]  # past its provenance line
 
 
 def _ok(result: subprocess.CompletedProcess[str]) -> str:

@@ -338,6 +338,8 @@ BAD_CONFIGS = {  # name: (top-level changes, key the error must name, target)
                                           "datasets.synth.root", None),
     "unknown default data set": ({"default_datasets": ["nosuch"]}, "default_datasets", None),
     "a stage numbered 0": ({"stages": {"0": {"iterations": 4}}}, "stages.0", None),
+    "a maximum height twice": ({"paper": {**base_config()["paper"], "adaptability_stages": [3, 3]}},
+                               "paper.adaptability_stages", None),
     "a stage past every data set's heights": ({"stages": {"99": {"lr": 0.01}}}, "stages.99", None),
     "one sequence at two heights": ({"datasets": _datasets_with(heights=[
         {"height": 1, "sequence": "car00"}, {"height": 2, "sequence": "uav02"},
@@ -353,7 +355,8 @@ BAD_CONFIGS = {  # name: (top-level changes, key the error must name, target)
 
 
 # where Snakemake's own schema check names the key its way (instance['train']['lr']) before g2a's does
-SNAKEMAKE_KEYS = {"negative lr": "instance['train']['lr']", "interval 0": "instance['ablations']['skip']['interval']"}
+SNAKEMAKE_KEYS = {"negative lr": "instance['train']['lr']", "interval 0": "instance['ablations']['skip']['interval']",
+                  "a maximum height twice": "instance['paper']['adaptability_stages']"}
 
 
 @pytest.mark.parametrize("case", [c for c in BAD_CONFIGS if BAD_CONFIGS[c][2] is None and "missing" not in c])

@@ -87,6 +87,17 @@ def test_a_block_left_open_or_an_end_without_a_block_is_refused_and_the_page_kep
     assert page.read_text() == broken
 
 
+def test_markers_inside_a_line_of_text_are_text(tmp_path: Path) -> None:
+    """A sentence that names the markers, `<!-- include: FILE -->` … `<!-- end include -->`, is left alone."""
+    page = tmp_path / "README.md"
+    text = "Blocks are `<!-- include: FILE -->` … `<!-- end include -->` pairs.\n" + PAGE
+    page.write_text(text)
+    _write(tmp_path, "table.md", "new")
+    _write(tmp_path, "other.md", "more")
+    assert update_page(page) == ["results/table.md", "results/other.md"]
+    assert page.read_text().startswith("Blocks are `<!-- include: FILE -->` … `<!-- end include -->` pairs.\n")
+
+
 def test_an_unreadable_page_or_included_file_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["readme", str(tmp_path / "READMEE.md")]) == 2
     assert "READMEE.md: cannot read the page" in capsys.readouterr().err

@@ -82,6 +82,7 @@ def test_settings_of_the_wrong_kind_are_refused_by_key(values: dict, message: st
     with pytest.raises(ConfigError, match=message):
         stage_settings(values)
     assert stage_settings({"lr": 1, "amp": None, "scale": [0.5, 1]}).lr == 1  # a whole number is a number
+    assert stage_settings({"iterations": 2400.0}).iterations == 2400  # as JSON schema's integer takes it
 
 
 def test_a_forward_pass_of_one_image_is_refused_before_batchnorm_fails_on_it(tmp_path: Path) -> None:

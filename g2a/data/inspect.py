@@ -7,7 +7,6 @@ sum to 1. `overall` pools every labelled list read (all heights and the test seq
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -247,11 +246,11 @@ def write_montage(spec: DatasetSpec, rows: list[tuple[str, FrameRef | None]], pa
     _draw_legend(draw, spec, layout, font)
     from PIL.PngImagePlugin import PngInfo
 
-    from g2a.provenance import PNG_PROVENANCE_KEY
+    from g2a.provenance import png_text
 
     info = PngInfo()
-    if provenance:
-        info.add_text(PNG_PROVENANCE_KEY, json.dumps(provenance, sort_keys=True))
+    for key, text in png_text(provenance).items():
+        info.add_text(key, text)
     with atomic_path(path) as tmp:
         canvas.save(tmp, format="PNG", pnginfo=info)
     return path

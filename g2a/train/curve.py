@@ -10,11 +10,11 @@ others do not, a resumed stage's included.
 from __future__ import annotations
 
 import csv
-import json
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from g2a.io import atomic_path
+from g2a.provenance import provenance_line
 
 LOG_EVERY = 10
 CURVE_TIMING_FIELDS = ("images_per_s", "seconds", "attempt", "earlier_attempts_seconds")
@@ -25,7 +25,7 @@ def write_curve(path: Path, rows: Iterable[Mapping[str, float]], provenance: Map
     """Write the curve CSV atomically, a first `# g2a provenance:` line recording where it came from."""
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as handle:
         if provenance:
-            handle.write(f"# g2a provenance: {json.dumps(dict(provenance), sort_keys=True)}\n")
+            handle.write(provenance_line(provenance))
         writer = csv.DictWriter(handle, fieldnames=CURVE_FIELDS)
         writer.writeheader()
         writer.writerows(rows)

@@ -145,6 +145,8 @@ def _build(cls: type, values: dict[str, Any], where: str) -> Any:
         if not _has_type(value, types[key]):
             raise ConfigError(f"{where}.{key} is {value!r}, not {_TYPE_WORDS.get(types[key], types[key])}",
                               fix=f"give {where}.{key} a value of that kind (the config's schema lists each)")
+        if types[key] == "int":
+            values[key] = int(value)  # 2400.0, which JSON schema takes for an integer, as 2400
     for key in ("color_jitter", "scale"):
         if key in values:
             values[key] = tuple(float(v) for v in values[key])
@@ -166,7 +168,7 @@ def _has_type(value: Any, annotation: str) -> bool:
     if annotation.startswith("tuple["):
         return (isinstance(value, list | tuple) and len(value) == annotation.count("float")
                 and all(_is_number(v) for v in value))
-    checks = {"int": lambda v: isinstance(v, int) and not isinstance(v, bool), "float": _is_number,
+    checks = {"int": lambda v: _is_number(v) and float(v).is_integer(), "float": _is_number,
               "bool": lambda v: isinstance(v, bool), "str": lambda v: isinstance(v, str),
               "str | None": lambda v: v is None or isinstance(v, str)}
     return checks[annotation](value)
