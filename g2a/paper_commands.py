@@ -175,6 +175,7 @@ def run_paper(args: argparse.Namespace) -> int:
     if args.kind == "index":
         return _index(args)
     table, plot = _TABLES[args.kind](args)
+    assert (plot is not None) == (args.kind in FIGURES), f"FIGURES is wrong about {args.kind}"
     provenance = _provenance(args)
     if args.csv:
         write_table(Path(args.csv), table, provenance)
