@@ -416,7 +416,8 @@ def run_plot(args: argparse.Namespace) -> int:
 # --- provenance ----------------------------------------------------------------------------------------
 def register_provenance(sub: argparse._SubParsersAction, add_config: AddConfig) -> None:
     p = sub.add_parser("provenance", help="print what made an output, back to the raw data")
-    p.add_argument("file", help="a frame store, label shard, checkpoint or eval CSV")
+    p.add_argument("file", help="an output of g2a: a frame store, label shard, checkpoint, eval, table or curve "
+                                "CSV, figure PNG or inspect summary JSON")
     p.add_argument("--verify", action="store_true",
                    help="recompute each frame store's and shard's content hash from its arrays (reads them whole) "
                         "rather than trust the hash the file records")
