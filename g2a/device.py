@@ -54,7 +54,7 @@ def hardware(device: torch.device) -> dict[str, str | int]:
     last bits between CPUs (and GPUs), and training lets those bits grow: the same seed on another machine is
     another run."""
     name = f"cuda: {torch.cuda.get_device_name(device)}" if device.type == "cuda" else device.type
-    return {"device": name, "cpu": cpu_model(), "torch": torch.__version__, "threads": torch.get_num_threads()}
+    return {"device": name, "cpu": cpu_model(), "torch": str(torch.__version__), "threads": torch.get_num_threads()}
 
 
 def cpu_model() -> str:

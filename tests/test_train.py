@@ -188,7 +188,7 @@ def test_resumed_stage_equals_uninterrupted_bitwise(tmp_path: Path, monkeypatch:
     assert untimed(curves[0]) == untimed(curves[1]), "the resumed curve's losses equal the uninterrupted one's"
 
 
-@pytest.mark.parametrize("change", ["code", "settings", "device"])
+@pytest.mark.parametrize("change", ["code", "settings", "device", "precision"])
 def test_a_state_of_other_training_code_or_settings_is_not_resumed(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                                                    capsys: pytest.CaptureFixture[str],
                                                                    change: str) -> None:
@@ -214,16 +214,21 @@ def test_a_state_of_other_training_code_or_settings_is_not_resumed(tmp_path: Pat
         monkeypatch.setattr(stage_module, "source_hash", lambda kind: f"edited {kind} sources")
     elif change == "settings":
         settings = StageSettings(**{**SETTINGS, "lr": 0.02}, unlabelled_loss="mixview")
-    else:  # a state saved by a GPU run, resumed on the CPU (its key: the same settings)
+    elif change == "device":  # a state saved by a GPU run, resumed on the CPU (its key: the same settings)
         state = torch.load(crashed.state, map_location="cpu", weights_only=True)
         assert state["device_type"] == "cpu"
         torch.save({**state, "device_type": "cuda"}, crashed.state)
-    assert (stage_module.run_key(settings, MODEL, crashed.provenance) != key) == (change != "device")
+    else:  # fp32 on one GPU is tf32 on an Ampere one: the same amp setting, another precision
+        state = torch.load(crashed.state, map_location="cpu", weights_only=True)
+        assert state["precision"] == "fp32"
+        torch.save({**state, "precision": "tf32"}, crashed.state)
+    assert (stage_module.run_key(settings, MODEL, crashed.provenance) != key) == (change in ("code", "settings"))
     capsys.readouterr()
     train_stage(_data(), settings, MODEL, crashed, CPU)
     out = capsys.readouterr().out
     assert "ignoring training state" in out and "resuming" not in out
     assert ("trained on cuda, this run trains on cpu" in out) == (change == "device")
+    assert ("it was trained in tf32, this run trains in fp32" in out) == (change == "precision")
     assert len(read_curve(crashed.curve)) == 1 and crashed.checkpoint.is_file()
     assert [row["attempt"] for row in read_curve(crashed.curve)] == ["1"]  # a new first attempt, not a resume
     (aside,) = crashed.state.parent.glob(crashed.state.name + ".previous*")
@@ -262,6 +267,37 @@ def test_mixview_labels_come_from_the_chosen_predictor(tmp_path: Path, monkeypat
     else:
         assert len(updated) == 3 and all(m is updated[0] for m in predicted)
         assert not any(p.requires_grad for p in updated[0].parameters())
+
+
+def test_a_stage_resumed_on_other_hardware_records_every_attempts(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """Another CPU model or thread count resumes (hours of progress are kept) but is said, and the checkpoint
+    lists each attempt's hardware: it equals no uninterrupted run on either."""
+    torch.set_num_threads(1)
+    settings = StageSettings(**SETTINGS, unlabelled_loss="none")
+    job = _job(tmp_path, "moved")
+    real_save = stage_module.save_state
+
+    def save_then_die(path, key, run, *rest):
+        real_save(path, key, run, *rest)
+        raise KeyboardInterrupt("simulated kill")
+
+    monkeypatch.setattr(stage_module, "save_state", save_then_die)
+    with pytest.raises(KeyboardInterrupt):
+        train_stage(_data(), settings, MODEL, job, CPU)
+    monkeypatch.setattr(stage_module, "save_state", real_save)
+    first = torch.load(job.state, map_location="cpu", weights_only=True)["hardware"]
+    assert len(first) == 1 and first[0]["threads"] == 1
+    torch.set_num_threads(2)
+    try:
+        capsys.readouterr()
+        _, provenance = load_checkpoint(train_stage(_data(), settings, MODEL, job, CPU))
+    finally:
+        torch.set_num_threads(1)
+    out = capsys.readouterr().out
+    assert "resuming moved.pt" in out and "this attempt runs on" in out
+    assert [h["threads"] for h in provenance["trained_on_attempts"]] == [1, 2]
+    assert provenance["trained_on"]["threads"] == 2
 
 
 def test_unreadable_state_is_not_resumed(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

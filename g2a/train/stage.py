@@ -98,6 +98,7 @@ class _Run:
     window: list[tuple[float, float, float]] = field(default_factory=list)  # losses since the last curve row
     attempt: int = 1  # 2 after one resume from a saved state, ...
     seconds_before: float = 0.0  # training time of the earlier attempts, each up to its last saved state
+    earlier_hardware: list[dict[str, Any]] = field(default_factory=list)  # what each earlier attempt ran on
     attempt_started: float = field(default_factory=time.perf_counter)
 
     def seconds(self) -> float:
@@ -407,6 +408,14 @@ def _update_teacher(teacher: nn.Module, student: nn.Module, decay: float) -> Non
             t_param.copy_(s_param)
 
 
+def _attempts_hardware(run: _Run) -> dict[str, Any]:
+    """`trained_on_attempts`, every attempt's hardware in order, where a resumed stage ran on more than one
+    (another CPU model or thread count: the checkpoint equals no uninterrupted run's); none otherwise."""
+    attempts = [*run.earlier_hardware, hardware(run.device)]
+    distinct = [h for k, h in enumerate(attempts) if k == 0 or h != attempts[k - 1]]
+    return {"trained_on_attempts": distinct} if len(distinct) > 1 else {}
+
+
 def _write_outputs(run: _Run, settings: StageSettings, model_settings: ModelSettings, job: StageJob) -> None:
     extra = {k: v for k, v in job.provenance.items() if k not in ("config", "inputs", "num_classes", "classes",
                                                                  "dataset")}
@@ -416,7 +425,7 @@ def _write_outputs(run: _Run, settings: StageSettings, model_settings: ModelSett
         inputs=job.provenance.get("inputs", {}), seed=settings.seed,
         num_classes=int(job.provenance["num_classes"]), classes=list(job.provenance["classes"]),
         dataset=str(job.provenance["dataset"]), iterations=settings.iterations, precision=run.precision.label,
-        trained_on=hardware(run.device), **extra,
+        trained_on=hardware(run.device), **_attempts_hardware(run), **extra,
     )
     state = {k: v.detach().cpu().contiguous() for k, v in run.model.state_dict().items()}
     save_checkpoint(job.checkpoint, state, provenance)

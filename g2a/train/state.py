@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 
 import torch
 
+from g2a.device import hardware
 from g2a.io import atomic_path
 
 if TYPE_CHECKING:
@@ -47,6 +48,8 @@ def save_state(path: Path, key: str, run: _Run, ranks: list[dict[str, Any]] | No
         "attempt": run.attempt,
         # the device type: with `amp` (in the run key) it decides the precision that the checkpoint records
         "device_type": run.device.type,
+        "precision": run.precision.label,  # fp32 and tf32 (an Ampere GPU's fp32) tell apart what amp does not
+        "hardware": [*run.earlier_hardware, hardware(run.device)],  # each attempt's, this one's last
     }
     with atomic_path(path) as tmp:
         torch.save(state, tmp)
@@ -72,6 +75,14 @@ def load_state(path: Path, key: str, run: _Run) -> bool:
         return _set_aside(path, run, f"ignoring training state {path}: it was trained on {state['device_type']}, "
                                      f"this run trains on {run.device.type}, and a checkpoint records one device "
                                      "and precision")
+    if state.get("precision", run.precision.label) != run.precision.label:
+        return _set_aside(path, run, f"ignoring training state {path}: it was trained in {state['precision']}, "
+                                     f"this run trains in {run.precision.label} (another GPU generation), and a "
+                                     "checkpoint records one precision")
+    earlier = list(state.get("hardware", []))
+    if earlier and earlier[-1] != hardware(run.device) and run.world.is_main:
+        print(f"resuming a state trained on {earlier[-1]}; this attempt runs on {hardware(run.device)}: the "
+              "checkpoint records both (trained_on_attempts) and equals no uninterrupted run on either")
     run.model.load_state_dict(state["model"])
     run.optimizer.load_state_dict(state["optimizer"])
     if run.scaler is not None and state["scaler"] is not None:
@@ -87,6 +98,7 @@ def load_state(path: Path, key: str, run: _Run) -> bool:
     run.curve = list(state["curve"])
     run.window = [tuple(losses) for losses in state.get("window", [])]
     run.seconds_before, run.attempt = float(state["seconds"]), int(state["attempt"]) + 1
+    run.earlier_hardware = earlier
     return True
 
 

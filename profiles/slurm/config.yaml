@@ -4,9 +4,10 @@
 #  and its `cores: 2` caps every job's threads -- and so its --cpus-per-task -- at 2.)
 # To adapt it to your cluster (README "Cluster and GPU"):
 #   partition  slurm_partition under default-resources (CPU jobs); the GPU partition in &gpu_job below
-#   account    delete slurm-no-account and add slurm_account: <account> under default-resources
+#   account    slurm_account: <account> under default-resources (without one the plugin guesses your
+#              default account with sacct and submits without one where that finds none)
 #   GPU type   gpu_model: <type> next to gpu: 1 (sbatch --gpus=<type>:1), or instead of both
-#              gres: "gpu:<type>:1" (sbatch --gres=gpu:<type>:1); the plugin rejects gpu together with gres
+#              gres: "gpu:<type>:1" (sbatch --gres=gpu:<type>:1); never both: the plugin passes both on
 #   QoS        qos: <qos> and constraint: <feature> (the plugin passes --qos / -C and refuses them in
 #              slurm_extra); extra: slurm_extra: "'--<option>=<value>'" for anything else sbatch needs
 # tests/slurm/run.sh runs the tiny chain with this profile on a one-node localhost Slurm. It reads this file
@@ -18,7 +19,6 @@ latency-wait: 30                     # shared file systems may show outputs late
 rerun-incomplete: true               # a killed training job resumes from its saved state
 keep-going: true
 printshellcmds: true
-slurm-no-account: true               # no account (plugin 2.8 still tries `sacct` to guess one, then goes without)
 slurm-status-command: squeue         # works without slurmdbd; the plugin's default is sacct
 slurm-init-seconds-before-status-checks: 5
 default-resources:                   # the partition of every job; memory and runtime of rules that set none
