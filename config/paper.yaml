@@ -1,7 +1,7 @@
 # The paper's AirSim-Drone setting, for GPU users: snakemake results/airsim/eval_N10.csv --configfile config/paper.yaml
 # (extends config/config.yaml; needs the real data, see README "Data"). The authors trained AIRs-Street with
-# batch 4 + 4 and 500 x 100 iterations a stage: train: and stages: apply to every data set of a run, so put
-# those in an overlay of your own, given after this file, for a run of results/airs/ alone.
+# batch 4 + 4 and 500 x 100 iterations a stage: train:, stages: and baselines.train: apply to every data set
+# of a run, so put those in an overlay of your own, given after this file, for a run of results/airs/ alone.
 # As the authors' code: DeepLabV3+ ResNet-101, output stride 16, SGD 0.01 / 0.9 / 1e-4, poly 0.9,
 # batch 8 + 8 (AirSim-Drone), colour jitter 0.5 and flips, 500 "epochs" x 150 iterations a stage, every
 # stage from scratch (an ImageNet backbone), λ ramping 0 -> 1 over the stage. The paper starts from a

@@ -77,7 +77,7 @@ def load_state(path: Path, key: str, run: _Run) -> bool:
                                      "and precision")
     if state.get("precision", run.precision.label) != run.precision.label:
         return _set_aside(path, run, f"ignoring training state {path}: it was trained in {state['precision']}, "
-                                     f"this run trains in {run.precision.label} (another GPU generation), and a "
+                                     f"this run trains in {run.precision.label} (another GPU or TF32 setting), and a "
                                      "checkpoint records one precision")
     earlier = list(state.get("hardware", []))
     if earlier and earlier[-1] != hardware(run.device) and run.world.is_main:

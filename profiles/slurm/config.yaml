@@ -18,6 +18,7 @@ jobs: 4                              # jobs queued in Slurm at once (the chain i
 latency-wait: 30                     # shared file systems may show outputs late
 rerun-incomplete: true               # a killed training job resumes from its saved state
 keep-going: true
+show-failed-logs: true               # a failed job's log, printed (as profiles/default does)
 printshellcmds: true
 slurm-status-command: squeue         # works without slurmdbd; the plugin's default is sacct
 slurm-init-seconds-before-status-checks: 5
