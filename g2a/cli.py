@@ -9,6 +9,24 @@ from collections.abc import Callable, Sequence
 from g2a.errors import G2AError
 
 Command = Callable[[argparse.Namespace], int | None]
+# the options naming what a command writes: checked before its work, so that hours of training or labelling are
+# not lost to an output path that cannot be written (a directory, a path under a file, a folder without access)
+OUTPUT_FILES = {"train": ("out", "curve", "state"), "pseudolabel": ("out",), "eval": ("out",),
+                "eval-shards": ("out", "markdown"), "plot": ("plot", "table", "markdown"),
+                "paper": ("csv", "markdown", "plot"), "inspect": ("montage", "json_path")}
+OUTPUT_FOLDERS = {"prepare": ("out",), "archive": ("to",), "synth": ("root",)}
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """G2AError naming the first output of the command that cannot be written."""
+    from g2a.io import check_output_folder, check_output_path
+
+    for names, check in ((OUTPUT_FILES, check_output_path), (OUTPUT_FOLDERS, check_output_folder)):
+        for name in names.get(args.command, ()):
+            value = getattr(args, name, None)
+            for path in value if isinstance(value, list) else [value]:
+                if path:
+                    check(path)
 
 
 def _add_config(parser: argparse.ArgumentParser) -> None:
@@ -34,6 +52,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     freeze_code_identity()  # what a job's outputs record is the code it started with
     try:
+        check_outputs(args)
         status = args.func(args)
     except G2AError as error:
         print(f"g2a {args.command}: error: {error}", file=sys.stderr)

@@ -280,7 +280,8 @@ def run_pseudolabel(args: argparse.Namespace) -> int:
     from g2a.pseudolabel import pseudolabel
 
     if not len(args.frames) == len(args.height) == len(args.out):
-        raise G2AError("give one --height and one --out for each --frames")
+        raise G2AError("give one --height and one --out for each --frames",
+                       fix="repeat the three together, e.g. --frames X3.h5 --height 3 --out X3_by_N2.h5")
     config = load_config(args.config)
     options = config.get("pseudolabel", {})
     confidence = args.confidence if args.confidence is not None else options.get("confidence")
@@ -366,7 +367,7 @@ def run_eval_shards(args: argparse.Namespace) -> int:
             if not SHARD_NAME.fullmatch(shard.stem):
                 raise G2AError("--markdown walks a chain's shards by their names, X<i>_by_N<j>.h5, and this one "
                                "is not named so", path=shard, fix="leave out --markdown, or give a chain's shards")
-    rows = [evaluate_shard(shard, classes) for shard in shards]
+    rows = [evaluate_shard(shard, classes, spec.name) for shard in shards]
     write_shard_quality_csv(Path(args.out), rows, shards, spec.name, classes)
     for row in rows:
         print(f"{row['shard']:>12}  {row['height']:>5}  mIoU {row['miou']:.4f}  coverage {row['coverage']:.3f}")

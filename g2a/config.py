@@ -226,9 +226,14 @@ def load_config(path: str | Path = DEFAULT_CONFIG) -> dict[str, Any]:
     try:
         config = yaml.safe_load(path.read_text())
     except yaml.YAMLError as error:
-        raise ConfigError(f"not valid YAML ({error})", path=path) from None
+        where = getattr(error, "problem_mark", None)
+        line = f" at line {where.line + 1}, column {where.column + 1}" if where is not None else ""
+        problem = getattr(error, "problem", None) or type(error).__name__
+        raise ConfigError(f"not valid YAML{line}: {problem}", path=path,
+                          fix="fix the YAML there (config/config.yaml shows the layout)") from None
     if not isinstance(config, dict):
-        raise ConfigError("the config must be a mapping", path=path)
+        raise ConfigError("the config must be a mapping of keys (datasets:, train:, ...)", path=path,
+                          fix="start from config/config.yaml, or an overlay of its keys")
     return validate(config, path)
 
 

@@ -17,7 +17,7 @@ from tqdm import tqdm
 from g2a.data.shard import check_shard_matches, read_label_shard
 from g2a.data.store import read_frame_store, store_attrs
 from g2a.device import Precision
-from g2a.errors import DataError
+from g2a.errors import DataError, StaleInputError
 from g2a.inference import model_from_checkpoint, predict_batches
 from g2a.io import atomic_path, sha256_file
 from g2a.metrics import ConfusionMatrix, iou_per_class, mean_iou, pixel_accuracy
@@ -118,8 +118,9 @@ def _fmt(value: Any) -> Any:
 SHARD_NAME = re.compile(r"X(?P<height_index>\d+)_by_N(?P<producer>\d+)")
 
 
-def evaluate_shard(path: Path, classes: Sequence[str]) -> dict[str, Any]:
-    """How right a label shard's pseudo-labels are: a row like `evaluate`'s, against its frame store's true labels.
+def evaluate_shard(path: Path, classes: Sequence[str], dataset: str | None = None) -> dict[str, Any]:
+    """How right a label shard's pseudo-labels are: a row like `evaluate`'s, against its frame store's true labels
+    (with `dataset`, refused unless its frames are of that data set, whose `classes` name the IoU columns).
 
     Pixels the shard leaves unlabelled (the ignore index, from `pseudolabel.confidence`) are not counted;
     `coverage` is the share of the frames' labelled pixels that the shard labels.
@@ -135,6 +136,10 @@ def evaluate_shard(path: Path, classes: Sequence[str]) -> dict[str, Any]:
                             "relative to it), or rebuild the store with the workflow (g2a prepare)")
     frames = read_frame_store(store)
     check_shard_matches(shard, path, frames.attrs)
+    if dataset is not None and str(frames.attrs.get("dataset")) != dataset:
+        raise StaleInputError(f"it labels frames of data set {frames.attrs.get('dataset')!r}, not {dataset!r}, "
+                              "whose class names would head its IoU columns", path=path,
+                              fix=f"give --dataset {frames.attrs.get('dataset')}, or shards of {dataset!r}")
     if frames.labels is None:
         raise DataError(f"its frame store {store} holds no true labels to measure the pseudo-labels against",
                         path=path, fix="measure shards of labelled flight frames only (the AirSim-Drone layout and "

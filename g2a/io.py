@@ -42,9 +42,12 @@ def atomic_path(final: str | Path) -> Iterator[Path]:
     A write that fails for want of space becomes a G2AError naming `final`; whatever was at `final` before
     is left as it was.
     """
-    final = Path(final)
-    final.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent)
+    final = check_output_path(final)
+    try:
+        final.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp_name = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent)
+    except OSError as error:
+        raise _unwritable(final, error) from None
     os.close(fd)
     tmp = Path(tmp_name)
     try:
@@ -52,7 +55,12 @@ def atomic_path(final: str | Path) -> Iterator[Path]:
         with open(tmp, "rb+") as handle:
             os.fsync(handle.fileno())
         tmp.chmod(0o666 & ~_umask())  # mkstemp makes it 0600: give it the mode a plain open() would
-        os.replace(tmp, final)
+        try:
+            os.replace(tmp, final)
+        except OSError as error:
+            if is_no_space(error):
+                raise
+            raise _unwritable(final, error) from None
     except BaseException as error:
         tmp.unlink(missing_ok=True)
         if is_no_space(error):
@@ -62,6 +70,38 @@ def atomic_path(final: str | Path) -> Iterator[Path]:
                 path=final, fix=f"free space in {final.parent} (or raise the quota or `ulimit -f`) and rerun",
             ) from None
         raise
+
+
+def _unwritable(final: Path, error: OSError) -> G2AError:
+    return G2AError(f"cannot write it ({error.strerror or type(error).__name__}: {error.filename or final})",
+                    path=final, fix="give an output path in a folder you can write to, not a directory or a path "
+                                    "under a file")
+
+
+def check_output_path(final: str | Path) -> Path:
+    """`final` as a Path, or a G2AError if nothing can be written there: an existing directory, or a path whose
+    folder is a file (called before a command's work, so that the work is not lost at its end)."""
+    final = Path(final)
+    if final.is_dir():
+        raise G2AError("is a directory, not a file to write", path=final,
+                       fix="name the output file itself (a folder's contents are never replaced)")
+    blocking = next((p for p in final.parents if p.exists()), None)
+    if blocking is not None and not blocking.is_dir():
+        raise G2AError(f"cannot write it: {blocking} is a file, not a folder", path=final,
+                       fix="give an output path in a folder")
+    if blocking is not None and not os.access(blocking, os.W_OK | os.X_OK):
+        raise G2AError(f"cannot write it: no write permission in {blocking}", path=final,
+                       fix="give an output path in a folder you can write to")
+    return final
+
+
+def check_output_folder(folder: str | Path) -> Path:
+    """`folder` as a Path, or a G2AError if it cannot hold outputs: an existing file, or a path under a file."""
+    folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise G2AError("is a file, not a folder for the outputs", path=folder, fix="name a folder (new or existing)")
+    check_output_path(folder / "output")
+    return folder
 
 
 def sha256_file(path: str | Path) -> str:

@@ -47,7 +47,8 @@ def _pairs(texts: list[str], what: str) -> list[tuple[str, str]]:
     for text in texts:
         name, sep, value = text.partition("=")
         if not sep or not name or not value:
-            raise G2AError(f"{what} {text!r} is not NAME=VALUE")
+            raise G2AError(f"{what} {text!r} is not NAME=VALUE",
+                           fix=f"write it as {what} NAME=VALUE, as `g2a paper --help` shows")
         pairs.append((name, value))
     return pairs
 

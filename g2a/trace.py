@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from g2a.errors import G2AError, NotG2AOutputError
+from g2a.errors import DataError, G2AError, NotG2AOutputError
 from g2a.io import sha256_file
 
 
@@ -35,10 +35,21 @@ def _h5_attrs(path: Path) -> dict[str, Any]:
         return plain_attrs(handle)
 
 
+def _recorded_h5_attrs(path: Path) -> dict[str, Any]:
+    """`_h5_attrs`, a file that is not HDF5 (truncated, empty, another kind) a DataError naming it."""
+    try:
+        return _h5_attrs(path)
+    except OSError as error:  # h5py's
+        raise DataError(f"not a readable HDF5 file ({error})", path=path,
+                        fix="it is damaged or not a g2a frame store or shard: rebuild it (snakemake does)") from None
+
+
 def read_record(path: Path) -> Record:
     """The provenance an output file records (frame store, label shard, checkpoint or eval CSV)."""
+    if path.is_dir():
+        raise G2AError("is a directory", path=path, fix="name one output file in it")
     if not path.is_file():
-        raise G2AError("file not found", path=path)
+        raise G2AError("file not found", path=path, fix="check the path (an output of g2a, under results/)")
     try:
         return _read_record(path)
     except (OSError, UnicodeDecodeError, ValueError, KeyError, TypeError) as error:  # json's: ValueErrors;
@@ -103,12 +114,12 @@ def current_hash(path: Path, verify: bool = False) -> str | None:
     if path.suffix != ".h5":
         return sha256_file(path)
     if not verify:
-        return str(_h5_attrs(path).get("content_sha256"))
+        return str(_recorded_h5_attrs(path).get("content_sha256"))
     from g2a.data.shard import read_label_shard
     from g2a.data.store import read_frame_store
     from g2a.io import sha256_arrays
 
-    if _h5_attrs(path).get("g2a_kind") == "frame_store":
+    if _recorded_h5_attrs(path).get("g2a_kind") == "frame_store":
         store = read_frame_store(path)
         return sha256_arrays([store.images] if store.labels is None else [store.images, store.labels])
     return sha256_arrays([read_label_shard(path).labels])

@@ -736,3 +736,48 @@ def test_kill_campaign_loses_and_corrupts_nothing(reference_run: Path, tmp_path:
     assert COUNTS["kill points survived"] == kills
     assert {what.split()[0] for what in log} == {"train", "pseudolabel", "workflow"} or kills < 3
     assert not list((workdir / "results/synth/.state").rglob("*.state")), "no training state is left over"
+
+
+@pytest.mark.parametrize("command", [
+    ["plot", "--eval", "A=e.csv", "--plot", "{file}/p.png", "--table", "t.csv"],
+    ["eval-shards", "--dataset", "synth", "--shard", "s.h5", "--out", "{dir}"],
+    ["train", "--stage", "N1", "--labelled", "x.h5", "--out", "{dir}"],
+    ["pseudolabel", "--checkpoint", "c.pt", "--frames", "f.h5", "--height", "2", "--out", "{file}/X2.h5"],
+    ["paper", "index", "--section", "A=e.csv", "--markdown", "{file}/index.md"],
+    ["prepare", "--dataset", "synth", "--out", "{file}"],
+    ["archive", "--to", "{file}"],
+])
+def test_an_output_path_that_cannot_be_written_is_refused_before_any_work(
+        tmp_path: Path, command: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    """A directory where a file goes, or a path under a file: one line naming it, before the command reads any
+    input (the inputs named here do not exist), so no training or labelling is lost at its end."""
+    (tmp_path / "afile").write_text("not a folder")
+    (tmp_path / "adir").mkdir()
+    argv = [a.format(file=tmp_path / "afile", dir=tmp_path / "adir") for a in command]
+    status, err = run_cli(capsys, *argv)
+    assert status == 2 and "Traceback" not in err and str(tmp_path / "a") in err and "Fix:" in err, err
+    assert ("is a directory" in err) or ("is a file" in err), err
+
+
+def test_a_store_that_is_not_hdf5_is_named_where_its_hash_is_read(tmp_path: Path) -> None:
+    """A figure's record hashes its inputs: a .h5 input that is text is a DataError naming it, not h5py's."""
+    from g2a.trace import current_hash
+
+    fake = tmp_path / "frames.h5"
+    fake.write_text("not HDF5")
+    with pytest.raises(G2AError, match=r"frames\.h5: not a readable HDF5 file"):
+        current_hash(fake)
+
+
+def test_a_config_that_is_not_yaml_or_not_a_mapping_is_one_line_with_where_and_the_fix(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    broken = tmp_path / "broken.yaml"
+    broken.write_text("train: {lr: 0.05\nstages: 3\n")
+    status, err = run_cli(capsys, "synth", "--config", str(broken))
+    assert status == 2 and err.count("\n") == 1 and f"{broken}: not valid YAML at line 2" in err and "Fix:" in err
+    listed = tmp_path / "list.yaml"
+    listed.write_text("- a\n- b\n")
+    status, err = run_cli(capsys, "synth", "--config", str(listed))
+    assert status == 2 and "must be a mapping" in err and "Fix:" in err
+    status, err = run_cli(capsys, "provenance", str(tmp_path))
+    assert status == 2 and f"{tmp_path}: is a directory" in err

@@ -123,6 +123,10 @@ def test_a_shard_of_another_store_or_of_unlabelled_frames_is_refused(tmp_path: P
     shard = _shard(tmp_path / "X2_by_N1_airs.h5", unlabelled, np.zeros(shape, np.uint8), 2.0)
     with pytest.raises(DataError, match="no true labels"):
         evaluate_shard(shard, [f"c{k}" for k in range(13)])
+    good = _shard(tmp_path / "X2_by_N1_fixture.h5", frames / "uav02.h5", labels, 2.0)
+    with pytest.raises(StaleInputError, match="labels frames of data set 'fixture', not 'airs'"):
+        evaluate_shard(good, [f"c{k}" for k in range(13)], "airs")  # 13 class names over 9 classes' scores
+    assert evaluate_shard(good, [f"c{k}" for k in range(9)], "fixture")["miou"] == pytest.approx(1.0)
 
 
 def test_the_table_walks_each_stage_s_labels_through_training_and_one_height_up() -> None:

@@ -95,7 +95,8 @@ class DatasetSpec:
             if fl.name == name:
                 return fl
         known = ", ".join(fl.name for fl in self.frame_lists())
-        raise ConfigError(f"data set {self.name!r} has no frame list {name!r} (known: {known})")
+        raise ConfigError(f"data set {self.name!r} has no frame list {name!r} (known: {known})",
+                          fix="name one of those (a list's store is named after its sequence or list name)")
 
     def height(self, value: float) -> HeightSpec:
         """The height entry for `value` metres."""

@@ -201,6 +201,8 @@ def plain_value(value: Any) -> Any:
 def open_frame_store(path: str | Path) -> Iterator[h5py.File]:
     """Open a store read-only after checking that it is a complete g2a frame store (for lazy access)."""
     path = Path(path)
+    if path.is_dir():
+        raise DataError("is a directory, not a frame store", path=path, fix="name the store's .h5 file in it")
     if not path.is_file():
         raise DataError("frame store not found", path=path, fix="run `g2a prepare` (or the workflow) first")
     try:

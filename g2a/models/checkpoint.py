@@ -172,9 +172,11 @@ def load_checkpoint(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str
                            fix="pass it as a model weights_file instead")
         tensors, provenance_json = content.get("state_dict"), content.get("provenance_json")
         if not isinstance(provenance_json, str):
-            raise G2AError("not a g2a checkpoint: provenance_json missing", path=path)
+            raise G2AError("not a g2a checkpoint: provenance_json missing", path=path,
+                           fix="give a checkpoint `g2a train` wrote, or retrain it (snakemake does)")
     else:
-        raise NotG2AOutputError("not a g2a checkpoint (neither a safetensors nor a torch file)", path=path)
+        raise NotG2AOutputError("not a g2a checkpoint (neither a safetensors nor a torch file)", path=path,
+                                fix="give a checkpoint `g2a train` wrote (results/<ds>/ours/N<i>.pt)")
     try:
         provenance = json.loads(provenance_json)
     except json.JSONDecodeError:
