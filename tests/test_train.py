@@ -188,6 +188,21 @@ def test_resumed_stage_equals_uninterrupted_bitwise(tmp_path: Path, monkeypatch:
     assert untimed(curves[0]) == untimed(curves[1]), "the resumed curve's losses equal the uninterrupted one's"
 
 
+def _killed_after_first_save(settings: StageSettings, job: StageJob, monkeypatch: pytest.MonkeyPatch) -> StageJob:
+    """Train `job` until its first state save, then die as a kill would (the state kept, no checkpoint)."""
+    real_save = stage_module.save_state
+
+    def save_then_die(path, key, run, *rest):
+        real_save(path, key, run, *rest)
+        raise KeyboardInterrupt("simulated kill")
+
+    monkeypatch.setattr(stage_module, "save_state", save_then_die)
+    with pytest.raises(KeyboardInterrupt):
+        train_stage(_data(), settings, MODEL, job, CPU)
+    monkeypatch.setattr(stage_module, "save_state", real_save)
+    return job
+
+
 @pytest.mark.parametrize("change", ["code", "settings", "device", "precision"])
 def test_a_state_of_other_training_code_or_settings_is_not_resumed(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
                                                                    capsys: pytest.CaptureFixture[str],
@@ -197,17 +212,7 @@ def test_a_state_of_other_training_code_or_settings_is_not_resumed(tmp_path: Pat
     or precision, which the checkpoint records for the whole stage."""
     torch.set_num_threads(1)
     settings = StageSettings(**SETTINGS, unlabelled_loss="mixview")
-    crashed = _job(tmp_path, "crash")
-    real_save = stage_module.save_state
-
-    def save_then_die(path, key, run, *rest):
-        real_save(path, key, run, *rest)
-        raise KeyboardInterrupt("simulated kill")
-
-    monkeypatch.setattr(stage_module, "save_state", save_then_die)
-    with pytest.raises(KeyboardInterrupt):
-        train_stage(_data(), settings, MODEL, crashed, CPU)
-    monkeypatch.setattr(stage_module, "save_state", real_save)
+    crashed = _killed_after_first_save(settings, _job(tmp_path, "crash"), monkeypatch)
     assert crashed.state.is_file()
     key = stage_module.run_key(settings, MODEL, crashed.provenance)
     if change == "code":
@@ -275,17 +280,7 @@ def test_a_stage_resumed_on_other_hardware_records_every_attempts(tmp_path: Path
     lists each attempt's hardware: it equals no uninterrupted run on either."""
     torch.set_num_threads(1)
     settings = StageSettings(**SETTINGS, unlabelled_loss="none")
-    job = _job(tmp_path, "moved")
-    real_save = stage_module.save_state
-
-    def save_then_die(path, key, run, *rest):
-        real_save(path, key, run, *rest)
-        raise KeyboardInterrupt("simulated kill")
-
-    monkeypatch.setattr(stage_module, "save_state", save_then_die)
-    with pytest.raises(KeyboardInterrupt):
-        train_stage(_data(), settings, MODEL, job, CPU)
-    monkeypatch.setattr(stage_module, "save_state", real_save)
+    job = _killed_after_first_save(settings, _job(tmp_path, "moved"), monkeypatch)
     first = torch.load(job.state, map_location="cpu", weights_only=True)["hardware"]
     assert len(first) == 1 and first[0]["threads"] == 1
     torch.set_num_threads(2)
