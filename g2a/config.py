@@ -228,7 +228,8 @@ def load_config(path: str | Path = DEFAULT_CONFIG) -> dict[str, Any]:
     except yaml.YAMLError as error:
         where = getattr(error, "problem_mark", None)
         line = f" at line {where.line + 1}, column {where.column + 1}" if where is not None else ""
-        problem = getattr(error, "problem", None) or type(error).__name__
+        words = [getattr(error, key, None) for key in ("context", "problem")]
+        problem = " ".join(w for w in words if w) or " ".join(str(error).split())  # one line either way
         raise ConfigError(f"not valid YAML{line}: {problem}", path=path,
                           fix="fix the YAML there (config/config.yaml shows the layout)") from None
     if not isinstance(config, dict):

@@ -47,7 +47,7 @@ def atomic_path(final: str | Path) -> Iterator[Path]:
         final.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp_name = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent)
     except OSError as error:
-        raise _unwritable(final, error) from None
+        raise (_no_space(final, error) if is_no_space(error) else _unwritable(final, error)) from None
     os.close(fd)
     tmp = Path(tmp_name)
     try:
@@ -64,12 +64,16 @@ def atomic_path(final: str | Path) -> Iterator[Path]:
     except BaseException as error:
         tmp.unlink(missing_ok=True)
         if is_no_space(error):
-            raise G2AError(
-                f"could not write it: no space left on the device or file size limit reached "
-                f"({getattr(error, 'strerror', None) or type(error).__name__}); any previous version is untouched",
-                path=final, fix=f"free space in {final.parent} (or raise the quota or `ulimit -f`) and rerun",
-            ) from None
+            raise _no_space(final, error) from None
         raise
+
+
+def _no_space(final: Path, error: BaseException) -> G2AError:
+    return G2AError(
+        f"could not write it: no space left on the device or file size limit reached "
+        f"({getattr(error, 'strerror', None) or type(error).__name__}); any previous version is untouched",
+        path=final, fix=f"free space in {final.parent} (or raise the quota or `ulimit -f`) and rerun",
+    )
 
 
 def _unwritable(final: Path, error: OSError) -> G2AError:
@@ -82,25 +86,29 @@ def check_output_path(final: str | Path) -> Path:
     """`final` as a Path, or a G2AError if nothing can be written there: an existing directory, or a path whose
     folder is a file (called before a command's work, so that the work is not lost at its end)."""
     final = Path(final)
-    if final.is_dir():
+    if os.path.isdir(final):  # os.path's: False, not an exception, where a folder on the way cannot be read
         raise G2AError("is a directory, not a file to write", path=final,
                        fix="name the output file itself (a folder's contents are never replaced)")
-    blocking = next((p for p in final.parents if p.exists()), None)
-    if blocking is not None and not blocking.is_dir():
-        raise G2AError(f"cannot write it: {blocking} is a file, not a folder", path=final,
-                       fix="give an output path in a folder")
-    if blocking is not None and not os.access(blocking, os.W_OK | os.X_OK):
-        raise G2AError(f"cannot write it: no write permission in {blocking}", path=final,
-                       fix="give an output path in a folder you can write to")
+    _check_writable_folder(next((p for p in final.parents if os.path.exists(p)), None), final)
     return final
+
+
+def _check_writable_folder(folder: Path | None, final: Path) -> None:
+    """G2AError unless `folder` (the nearest existing folder of `final`) is a folder this process can write in."""
+    if folder is not None and not os.path.isdir(folder):
+        raise G2AError(f"cannot write it: {folder} is a file, not a folder", path=final,
+                       fix="give an output path in a folder")
+    if folder is not None and not os.access(folder, os.W_OK | os.X_OK):
+        raise G2AError(f"cannot write it: no write permission in {folder}", path=final,
+                       fix="give an output path in a folder you can write to")
 
 
 def check_output_folder(folder: str | Path) -> Path:
     """`folder` as a Path, or a G2AError if it cannot hold outputs: an existing file, or a path under a file."""
     folder = Path(folder)
-    if folder.exists() and not folder.is_dir():
+    if os.path.exists(folder) and not os.path.isdir(folder):
         raise G2AError("is a file, not a folder for the outputs", path=folder, fix="name a folder (new or existing)")
-    check_output_path(folder / "output")
+    _check_writable_folder(next((p for p in (folder, *folder.parents) if os.path.exists(p)), None), folder)
     return folder
 
 
