@@ -1,4 +1,5 @@
-"""On CUDA (skipped without): a few iterations match the CPU's; a MixView stage trains with bf16 / fp16."""
+"""On CUDA (skipped without): a few iterations match the CPU's; a MixView stage trains with bf16 / fp16; a stage
+killed on CUDA resumes to the uninterrupted weights."""
 
 from __future__ import annotations
 
