@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from test_train import MODEL, SETTINGS, _data, _job
+from test_train import MODEL, SETTINGS, _data, _job, _killed_after_first_save
 
 from g2a.inference import model_from_checkpoint, predict_batches
 from g2a.models import load_checkpoint
@@ -82,29 +82,16 @@ def test_a_stage_killed_on_cuda_resumes_to_the_uninterrupted_weights(tmp_path: P
     """The restore steps only a GPU runs: optimiser state loaded on the CPU onto CUDA parameters, the CUDA RNG
     state, fp16's GradScaler scale. The resumed checkpoint is the uninterrupted one's to rounding (CUDA's
     bilinear upsampling adds its gradients atomically, in no fixed order, even with cuDNN deterministic)."""
-    from g2a.train import stage as stage_module
-
     _gpu_check().deterministic_cuda()
     cuda = torch.device("cuda")
-    settings = StageSettings(**SETTINGS, amp=amp)  # 6 iterations, state saved at 2 and 4
+    settings = StageSettings(**SETTINGS, amp=amp)  # 6 iterations, state saved at 2 (the kill) and 4
     reference = train_stage(_data(), settings, MODEL, _job(tmp_path, "whole"), cuda)
-    crashed = _job(tmp_path, "crash")
-    real_save = stage_module.save_state
-
-    def save_then_die(path, key, run, *rest):
-        real_save(path, key, run, *rest)
-        if run.iteration == 4:
-            raise KeyboardInterrupt("simulated kill")
-
-    monkeypatch.setattr(stage_module, "save_state", save_then_die)
-    with pytest.raises(KeyboardInterrupt):
-        train_stage(_data(), settings, MODEL, crashed, cuda)
-    monkeypatch.setattr(stage_module, "save_state", real_save)
+    crashed = _killed_after_first_save(settings, _job(tmp_path, "crash"), monkeypatch, cuda)
     saved = torch.load(crashed.state, map_location="cpu", weights_only=True)
     assert (saved["scaler"] is not None) == (amp == "fp16") and saved["ranks"][0]["cuda_rng"] is not None
     capsys.readouterr()
     resumed = train_stage(_data(), settings, MODEL, crashed, cuda)
-    assert "resuming crash.pt from iteration 4" in capsys.readouterr().out
+    assert "resuming crash.pt from iteration 2" in capsys.readouterr().out
     whole, again = load_checkpoint(reference)[0], load_checkpoint(resumed)[0]
     floats = [key for key in whole if whole[key].dtype.is_floating_point]
     assert all(torch.allclose(whole[key], again[key], rtol=1e-3, atol=1e-4) for key in floats), "resumed weights"

@@ -188,7 +188,8 @@ def test_resumed_stage_equals_uninterrupted_bitwise(tmp_path: Path, monkeypatch:
     assert untimed(curves[0]) == untimed(curves[1]), "the resumed curve's losses equal the uninterrupted one's"
 
 
-def _killed_after_first_save(settings: StageSettings, job: StageJob, monkeypatch: pytest.MonkeyPatch) -> StageJob:
+def _killed_after_first_save(settings: StageSettings, job: StageJob, monkeypatch: pytest.MonkeyPatch,
+                             device: torch.device = CPU) -> StageJob:
     """Train `job` until its first state save, then die as a kill would (the state kept, no checkpoint)."""
     real_save = stage_module.save_state
 
@@ -198,7 +199,7 @@ def _killed_after_first_save(settings: StageSettings, job: StageJob, monkeypatch
 
     monkeypatch.setattr(stage_module, "save_state", save_then_die)
     with pytest.raises(KeyboardInterrupt):
-        train_stage(_data(), settings, MODEL, job, CPU)
+        train_stage(_data(), settings, MODEL, job, device)
     monkeypatch.setattr(stage_module, "save_state", real_save)
     return job
 
