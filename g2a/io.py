@@ -39,10 +39,11 @@ def _umask() -> int:
 def atomic_path(final: str | Path) -> Iterator[Path]:
     """Yield a temporary path beside `final`; on success fsync and rename it to `final`, else delete it.
 
-    A write that fails for want of space becomes a G2AError naming `final`; whatever was at `final` before
-    is left as it was.
+    A write that fails for want of space, or because nothing can be written there (`final` a directory, its
+    folder a file or not writable: commands check that before their work, `g2a.cli.check_outputs`), becomes a
+    G2AError naming `final`; whatever was at `final` before is left as it was.
     """
-    final = check_output_path(final)
+    final = Path(final)
     try:
         final.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp_name = tempfile.mkstemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent)
