@@ -13,32 +13,33 @@ env: $(STAMP)
 
 # Room the first install needs. The pinned torch is a CUDA build (what a GPU user gets from PyPI too):
 # .venv takes 5,927 MB after an install into an empty venv (6,036 MB more in use at its peak, wheels from
-# local disk); wheels fetched from an index first lie in TMPDIR until the install ends (the lock's wheels:
-# 2,991 MB by `pip download`), and are not kept in pip's cache (--no-cache-dir). DOWNLOAD_MB=0 where pip
-# finds every wheel on local disk.
+# local disk), so make refuses to start below ENV_MB free there. Wheels fetched from an index lie in TMPDIR
+# until the install ends (all of the lock's wheels: 2,991 MB by `pip download`; none where pip finds them on
+# local disk, as on this project's machines), so that room is not asked for before the install: a failed
+# install prints the free space of both and the fix.
 ENV_MB      ?= 6100
 DOWNLOAD_MB ?= 3000
+SPACE_HINT   = tmp=$${TMPDIR:-/tmp}; \
+  echo "make env: pip could not install environment.lock into $(VENV). If it ran out of room: $(VENV) has" \
+       "$$(df -Pm $(VENV) | awk 'NR == 2 {print $$4}') MB free and $$tmp $$(df -Pm "$$tmp" | awk 'NR == 2 {print $$4}') MB;" \
+       "the install needs about $(ENV_MB) MB in $(VENV), plus up to $(DOWNLOAD_MB) MB in $$tmp for wheels pip" \
+       "downloads. Fix: free space there, or point VENV= and TMPDIR= at a disk with room (the same VENV= on" \
+       "every make call), and rerun" >&2; exit 1
 
 $(STAMP): environment.lock pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	@ls -d $(VENV)/lib/python*/site-packages/torch >/dev/null 2>&1 || { \
-	  tmp=$${TMPDIR:-/tmp}; \
-	  free=$$(df -Pm $(VENV) | awk 'NR == 2 {print $$4}'); tmp_free=$$(df -Pm "$$tmp" | awk 'NR == 2 {print $$4}'); \
-	  need=$(ENV_MB); tmp_need=$(DOWNLOAD_MB); \
-	  if [ "$$(df -P $(VENV) | awk 'NR == 2 {print $$1}')" = "$$(df -P "$$tmp" | awk 'NR == 2 {print $$1}')" ]; then \
-	    need=$$((need + tmp_need)); tmp_need=0; \
-	  fi; \
-	  if [ -z "$$free" ] || [ -z "$$tmp_free" ]; then \
-	    echo "make env: df could not tell the free space of $(VENV) or $$tmp; installing anyway" >&2; \
-	  elif [ "$$free" -lt "$$need" ] || [ "$$tmp_free" -lt "$$tmp_need" ]; then \
+	  free=$$(df -Pm $(VENV) | awk 'NR == 2 {print $$4}'); \
+	  if [ -z "$$free" ]; then \
+	    echo "make env: df could not tell the free space of $(VENV); installing anyway" >&2; \
+	  elif [ "$$free" -lt "$(ENV_MB)" ]; then \
 	    echo "make env: the pinned environment (torch and its CUDA libraries) needs about $(ENV_MB) MB in" \
-	         "$(VENV) and $(DOWNLOAD_MB) MB of downloads in $$tmp ($$need MB where they share a file system);" \
-	         "$(VENV) has $$free MB free, $$tmp $$tmp_free MB. Fix: free space there, or point VENV= and" \
-	         "TMPDIR= at a disk with room (the same VENV= on every make call); DOWNLOAD_MB=0 where pip finds" \
-	         "every wheel on local disk" >&2; \
+	         "$(VENV), which has $$free MB free. Fix: free space there, or point VENV= at a disk with room" \
+	         "(the same VENV= on every make call)" >&2; \
 	    exit 1; \
 	  fi; }
-	$(BIN)/python -m pip install -q --disable-pip-version-check --no-cache-dir -r environment.lock
+	@$(BIN)/python -m pip install -q --disable-pip-version-check --no-cache-dir -r environment.lock \
+	  || { $(SPACE_HINT); }
 	$(BIN)/python -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $@
 
