@@ -46,9 +46,11 @@ class World:
             rank = int(env.get("RANK", "0"))
             local_rank = int(env.get("LOCAL_RANK", str(rank)))
         except ValueError:
-            raise ConfigError("WORLD_SIZE, RANK and LOCAL_RANK must be integers (as torchrun sets them)") from None
+            raise ConfigError("WORLD_SIZE, RANK and LOCAL_RANK must be integers (as torchrun sets them)",
+                              fix="start the command with torchrun, or unset those variables") from None
         if size < 1 or not 0 <= rank < size:
-            raise ConfigError(f"RANK={rank} does not fit WORLD_SIZE={size}")
+            raise ConfigError(f"RANK={rank} does not fit WORLD_SIZE={size}",
+                              fix="start the command with torchrun, or unset RANK and WORLD_SIZE")
         return cls(rank=rank, size=size, local_rank=local_rank)
 
 

@@ -66,7 +66,7 @@ def check_kind_needs(args: argparse.Namespace) -> None:
     if flags:
         raise G2AError(f"`g2a paper {args.kind}` needs {' and '.join(flags)}", fix="see `g2a paper --help`")
     if args.plot and args.kind not in FIGURES:
-        raise G2AError(f"`g2a paper {args.kind}` makes no figure: leave out --plot")
+        raise G2AError(f"`g2a paper {args.kind}` makes no figure", fix="leave out --plot")
     for option in _UNIQUE_NAMES:
         names = [name for name, _ in _pairs(getattr(args, option), f"--{option}")]
         if repeated := sorted({name for name in names if names.count(name) > 1}):
@@ -229,7 +229,8 @@ def _adaptability(args: argparse.Namespace):
                 raise ValueError(key)
             curves.setdefault(method, {})[float(height)] = Path(path)
         except ValueError:
-            raise G2AError(f"--curve {key}={path} is not METHOD@HEIGHT=CSV (HEIGHT a number, in metres)") from None
+            raise G2AError(f"--curve {key}={path} is not METHOD@HEIGHT=CSV",
+                           fix="give e.g. --curve ours@6=results/synth/eval/N6.csv (HEIGHT in metres)") from None
     table = adaptability_table(curves)
     return table, lambda out, provenance: plot_adaptability(table, out, provenance)
 
@@ -273,15 +274,15 @@ def _claims(args: argparse.Namespace):
     sampling, without, against, numbers = _config_parts(args) if args.parts_from_config else ({}, {}, {}, {})
     for key, value in _pairs(args.paper, "--paper"):
         if key not in fields:
-            raise G2AError(f"--paper {key}: not one of {', '.join(sorted(fields))}")
+            raise G2AError(f"--paper {key}: not a paper number", fix=f"use one of {', '.join(sorted(fields))}")
         try:
             numbers[key] = float(value)
         except ValueError:
-            raise G2AError(f"--paper {key}={value}: not a number") from None
+            raise G2AError(f"--paper {key}={value}: not a number", fix=f"give e.g. --paper {key}=0.208") from None
     try:
         sampling |= {int(k): name for k, name in _pairs(args.interval, "--interval")}
     except ValueError:
-        raise G2AError("--interval K=NAME needs a whole number K") from None
+        raise G2AError("--interval K=NAME needs a whole number K", fix="give e.g. --interval 2=interval2") from None
     without |= dict(_pairs(args.without, "--without"))
     against |= dict(_pairs(args.against, "--against"))
     try:

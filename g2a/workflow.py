@@ -644,7 +644,9 @@ class PaperPlan:
         chain = self.chain()
         evaluated = [h for h in self.spec.heights if h.eval is not None and h.height > self.spec.heights[0].height]
         if not evaluated:
-            raise ConfigError(f"data set {self.spec.name!r} has no evaluation frames of a flight height")
+            raise ConfigError(f"data set {self.spec.name!r} has no evaluation frames of a flight height",
+                              fix="give a height above the ground view an eval: list (labelled), or leave the "
+                                  "qualitative figure out of paper.parts")
         wanted = (self.options.get("qualitative") or {}).get("heights")
         if wanted is None:
             picks = sorted({0, len(evaluated) // 2, len(evaluated) - 1})
@@ -654,7 +656,8 @@ class PaperPlan:
             missing = [w for w in wanted if float(w) not in by_height]
             if missing:
                 raise ConfigError(f"paper.qualitative.heights has {missing}, which are not evaluation heights "
-                                  f"of {self.spec.name!r} ({', '.join(f'{h:g}' for h in sorted(by_height))})")
+                                  f"of {self.spec.name!r} ({', '.join(f'{h:g}' for h in sorted(by_height))})",
+                                  fix="name heights from that list, or leave out paper.qualitative.heights")
             shown = [by_height[float(w)] for w in wanted]
         return [(f"{h.height:g} m", chain.frames(h.eval.name)) for h in shown]
 

@@ -143,8 +143,8 @@ def test_cli_reads_the_papers_numbers_and_refuses_unknown_ones(tmp_path: Path,
     assert "| 2. mean RAI of Ours against Ground-only at least the paper's | +11.1% | +10.0% | yes |" in lines
     assert main(["paper", "claims", "--run", f"Ground-only={go}", "--run", f"Ours={ours}", "--paper",
                  "rai_men=0.1"]) == 2
-    assert ("--paper rai_men: not one of classmix_rai, from_height, ground_only_drop, pseudo_labeling_rai, rai_mean, "
-            "rai_top") in capsys.readouterr().err
+    assert ("--paper rai_men: not a paper number. Fix: use one of classmix_rai, from_height, ground_only_drop, "
+            "pseudo_labeling_rai, rai_mean, rai_top") in capsys.readouterr().err
 
 
 def test_cli_takes_claim_4s_parts_from_the_config_for_the_ablations_given(tmp_path: Path) -> None:

@@ -207,6 +207,17 @@ def test_weights_file_mismatches_are_config_errors(model, tmp_path):
         build_model(9, weights_file=tmp_path / "absent.pth")
 
 
+def test_weights_file_without_a_state_dict_names_the_file_and_the_fix(tmp_path):
+    torch.save({"epoch": 3, "encoder.x": torch.zeros(1)}, tmp_path / "mixed.pth")
+    torch.save([torch.zeros(1)], tmp_path / "list.pth")
+    with pytest.raises(G2AError) as error:
+        build_model(9, weights_file=tmp_path / "mixed.pth")
+    assert str(error.value) == (f"{tmp_path / 'mixed.pth'}: not a weights file: state entry 'epoch' is not a "
+                                "named tensor. Fix: give a file that holds a state dict (parameter name -> tensor)")
+    with pytest.raises(G2AError, match=r"list\.pth: weights file holds no state dict\. Fix: give a file"):
+        build_model(9, weights_file=tmp_path / "list.pth")
+
+
 def test_weights_file_pickle_payload_is_not_executed(tmp_path):
     marker = tmp_path / "pwned"
     torch.save({"state_dict": {"encoder.x": Payload(marker)}}, tmp_path / "evil.pth")

@@ -98,13 +98,6 @@ class DatasetSpec:
         raise ConfigError(f"data set {self.name!r} has no frame list {name!r} (known: {known})",
                           fix="name one of those (a list's store is named after its sequence or list name)")
 
-    def height(self, value: float) -> HeightSpec:
-        """The height entry for `value` metres."""
-        for h in self.heights:
-            if h.height == value:
-                return h
-        raise ConfigError(f"data set {self.name!r} has no height {value:g} m")
-
 
 def _list(name_or_csv: str, labelled: bool, base: str = "") -> FrameList:
     csv = name_or_csv if name_or_csv.endswith(".csv") else f"{name_or_csv}.csv"
@@ -174,7 +167,8 @@ def dataset_from_config(name: str, entry: dict[str, Any], base_dir: str | Path =
         heights.append(HeightSpec(float(item["height"]), sequence, train, evaluation))
     _check_heights(heights, where)
     if not heights[0].train.labelled:
-        raise ConfigError(f"{where}.heights[0] (the ground view) must have a labelled list")
+        raise ConfigError(f"{where}.heights[0] (the ground view) must have a labelled list",
+                          fix="give the lowest height a train: list with labels (N_1 is trained on it)")
     test = None
     if entry.get("test"):
         # AirSim-Drone's test list: rows relative to test/, as the public code reads it

@@ -89,7 +89,8 @@ def build_model(num_classes: int, encoder: str = DEFAULT_ENCODER, encoder_weight
     Call it through `forward_padded` for inputs whose sides are not multiples of the output stride.
     """
     if num_classes < 1:
-        raise ConfigError(f"num_classes must be >= 1, got {num_classes}")
+        raise ConfigError(f"num_classes must be >= 1, got {num_classes}",
+                          fix="give the data set's number of classes (its palette's length)")
     if output_stride not in OUTPUT_STRIDES:
         raise ConfigError(f"output_stride {output_stride} is not supported by DeepLabV3+ "
                           "(key model.output_stride)", fix="use 8 or 16")

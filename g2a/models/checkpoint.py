@@ -70,23 +70,26 @@ def checkpoint_provenance(*, config: Any, inputs: Mapping[str, str], seed: int, 
 
 def _validate_provenance(provenance: Any, path: Path | None) -> dict[str, Any]:
     if not isinstance(provenance, dict):
-        raise G2AError("not a g2a checkpoint: its provenance is not a JSON object", path=path)
+        raise G2AError("not a g2a checkpoint: its provenance is not a JSON object", path=path,
+                       fix="give a checkpoint `g2a train` wrote, or retrain it (snakemake does)")
     missing = [key for key in REQUIRED_PROVENANCE if key not in provenance]
     if missing:
         raise G2AError(f"not a g2a checkpoint: provenance lacks {', '.join(missing)}", path=path,
                        fix="build provenance with g2a.models.checkpoint_provenance")
     if provenance["g2a_kind"] != KIND:
         raise G2AError(f"not a g2a checkpoint: g2a_kind is {provenance['g2a_kind']!r}, not {KIND!r}",
-                       path=path)
+                       path=path, fix="give a checkpoint `g2a train` wrote, or retrain it (snakemake does)")
     return provenance
 
 
-def _validate_state(state: Any, path: Path | None) -> dict[str, torch.Tensor]:
+def _validate_state(state: Any, path: Path | None, what: str = "a g2a checkpoint") -> dict[str, torch.Tensor]:
+    fix = ("give a checkpoint `g2a train` wrote, or retrain it (snakemake does)" if what == "a g2a checkpoint"
+           else "give a file that holds a state dict (parameter name -> tensor)")
     if not isinstance(state, Mapping) or not state:
-        raise G2AError("not a g2a checkpoint: no state dict of tensors", path=path)
+        raise G2AError(f"not {what}: no state dict of tensors", path=path, fix=fix)
     for name, value in state.items():
         if not isinstance(name, str) or not isinstance(value, torch.Tensor):
-            raise G2AError(f"not a g2a checkpoint: state entry {name!r} is not a named tensor", path=path)
+            raise G2AError(f"not {what}: state entry {name!r} is not a named tensor", path=path, fix=fix)
     return dict(state)
 
 
@@ -180,7 +183,8 @@ def load_checkpoint(path: str | Path) -> tuple[dict[str, torch.Tensor], dict[str
     try:
         provenance = json.loads(provenance_json)
     except json.JSONDecodeError:
-        raise G2AError("not a g2a checkpoint: its provenance is not valid JSON", path=path) from None
+        raise G2AError("not a g2a checkpoint: its provenance is not valid JSON", path=path,
+                       fix="give a checkpoint `g2a train` wrote, or retrain it (snakemake does)") from None
     return _validate_state(tensors, path), _validate_provenance(provenance, path)
 
 
@@ -195,7 +199,7 @@ def read_weights_file(path: str | Path) -> dict[str, torch.Tensor]:
     kind = _sniff(path)
     if kind == "safetensors":
         tensors, metadata = _read_safetensors(path)
-        return _validate_state(tensors, path)
+        return _validate_state(tensors, path, "a weights file")
     if kind == "torch":
         content = _read_torch(path)
         if isinstance(content, dict) and content.get("g2a_format") == FORMAT:
@@ -206,8 +210,9 @@ def read_weights_file(path: str | Path) -> dict[str, torch.Tensor]:
                     content = content[wrapper]
                     break
         if not isinstance(content, Mapping):
-            raise G2AError("weights file holds no state dict", path=path)
-        return _validate_state(content, path)
+            raise G2AError("weights file holds no state dict", path=path,
+                           fix="give a file that holds a state dict (parameter name -> tensor)")
+        return _validate_state(content, path, "a weights file")
     raise G2AError("not a weights file (neither a safetensors nor a torch file)", path=path,
                    fix="give a .safetensors or .pth/.pt state dict")
 

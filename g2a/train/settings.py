@@ -68,14 +68,17 @@ class StageSettings:
             raise ConfigError(f"train.amp is {self.amp!r}", fix="use null (fp32), bf16 or fp16")
         for key in ("iterations", "batch_labelled", "checkpoint_every", "processes"):
             if getattr(self, key) < 1:
-                raise ConfigError(f"train.{key} must be at least 1 (got {getattr(self, key)})")
+                raise ConfigError(f"train.{key} must be at least 1 (got {getattr(self, key)})",
+                                  fix=f"set {key} to 1 or more where it is given (the config or --settings)")
         if not 0 < self.scale[0] <= self.scale[1]:
             raise ConfigError(f"train.scale is {list(self.scale)}", fix="use [low, high] with 0 < low <= high, "
                               "e.g. [0.5, 1.0] (zoom out up to half size) or [1.0, 1.0] (off)")
         if self.lr <= 0:
-            raise ConfigError(f"train.lr must be positive (got {self.lr})")
+            raise ConfigError(f"train.lr must be positive (got {self.lr})",
+                              fix="set lr above 0 where it is given (the config or --settings), e.g. 0.01")
         if self.unlabelled_loss != "none" and self.batch_unlabelled < 1:
-            raise ConfigError("train.batch_unlabelled must be at least 1 when an unlabelled loss is used")
+            raise ConfigError("train.batch_unlabelled must be at least 1 when an unlabelled loss is used",
+                              fix="set batch_unlabelled to 1 or more, or unlabelled_loss: none")
         self._check_shares()
 
     def batches(self) -> dict[str, int]:
