@@ -249,8 +249,10 @@ def test_ground_only_curve_writes_a_config_g2a_accepts(tmp_path: Path, monkeypat
                                     frames=7, threads=1)
     path, entry = curve.world_config(args, tmp_path, seed=3)
     config = load_config(path)
-    assert config["datasets"]["synth"]["synth"]["seed"] == 3 and entry["synth"]["frames_per_height"] == 7
-    assert dataset_spec(config, "synth").test is None and entry["root"] == "data/synth"
+    assert config["datasets"]["synth"]["synth"]["seed"] == 3
+    assert config["datasets"]["synth"]["synth"]["frames_per_height"] == 7
+    assert dataset_spec(config, "synth").test is None and config["datasets"]["synth"]["root"] == "data/synth"
+    assert entry == config["datasets"]["synth"]  # what it returns is what it wrote
 
 
 def test_own_wall_subtracts_the_union_of_the_pauses_clipped_to_each_segment(tmp_path: Path) -> None:

@@ -147,7 +147,8 @@ def test_cli_reads_the_papers_numbers_and_refuses_unknown_ones(tmp_path: Path,
             "pseudo_labeling_rai, rai_mean, rai_top") in capsys.readouterr().err
 
 
-def test_cli_takes_claim_4s_parts_from_the_config_for_the_ablations_given(tmp_path: Path) -> None:
+def test_cli_takes_claim_4s_parts_from_the_config_for_the_ablations_given(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """--parts-from-config finds each ablation's part by what it changes, as the workflow's claims rule does."""
     import yaml
 
@@ -183,8 +184,10 @@ def test_cli_takes_claim_4s_parts_from_the_config_for_the_ablations_given(tmp_pa
     assert "| +11.1% | +16.9% | no |" in out.read_text()  # AIRs-Street's own (datasets.airs.claims)
     assert main(["paper", "claims", *runs_, *ablations, "--markdown", str(out)]) == 0
     assert "4. " not in out.read_text()  # without the flag, no parts: no claim 4
+    capsys.readouterr()
     for unread in (["--config", str(path)], ["--dataset", "airs"]):  # read only with --parts-from-config
         assert main(["paper", "claims", *unread, *runs_, "--markdown", str(out)]) == 2
+        assert f"claims reads {unread[0]} only with --parts-from-config" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize(("text", "message"), [

@@ -738,25 +738,30 @@ def test_kill_campaign_loses_and_corrupts_nothing(reference_run: Path, tmp_path:
     assert not list((workdir / "results/synth/.state").rglob("*.state")), "no training state is left over"
 
 
-@pytest.mark.parametrize("command", [
-    ["plot", "--eval", "A=e.csv", "--plot", "{file}/p.png", "--table", "t.csv"],
-    ["eval-shards", "--dataset", "synth", "--shard", "s.h5", "--out", "{dir}"],
-    ["train", "--stage", "N1", "--labelled", "x.h5", "--out", "{dir}"],
-    ["pseudolabel", "--checkpoint", "c.pt", "--frames", "f.h5", "--height", "2", "--out", "{file}/X2.h5"],
-    ["paper", "index", "--section", "A=e.csv", "--markdown", "{file}/index.md"],
-    ["prepare", "--dataset", "synth", "--out", "{file}"],
-    ["archive", "--to", "{file}"],
+UNDER_A_FILE = "cannot write it: {file} is a file, not a folder"
+A_DIRECTORY = "is a directory, not a file to write"
+
+
+@pytest.mark.parametrize(("command", "named", "message"), [
+    (["plot", "--eval", "A=e.csv", "--plot", "{file}/p.png", "--table", "t.csv"], "{file}/p.png", UNDER_A_FILE),
+    (["eval-shards", "--dataset", "synth", "--shard", "s.h5", "--out", "{dir}"], "{dir}", A_DIRECTORY),
+    (["train", "--stage", "N1", "--labelled", "x.h5", "--out", "{dir}"], "{dir}", A_DIRECTORY),
+    (["pseudolabel", "--checkpoint", "c.pt", "--frames", "f.h5", "--height", "2", "--out", "{file}/X2.h5"],
+     "{file}/X2.h5", UNDER_A_FILE),
+    (["paper", "index", "--section", "A=e.csv", "--markdown", "{file}/index.md"], "{file}/index.md", UNDER_A_FILE),
+    (["prepare", "--dataset", "synth", "--out", "{file}"], "{file}", "is a file, not a folder for the outputs"),
+    (["archive", "--to", "{file}"], "{file}", "is a file, not a folder for the outputs"),
 ])
 def test_an_output_path_that_cannot_be_written_is_refused_before_any_work(
-        tmp_path: Path, command: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+        tmp_path: Path, command: list[str], named: str, message: str, capsys: pytest.CaptureFixture[str]) -> None:
     """A directory where a file goes, or a path under a file: one line naming it, before the command reads any
     input (the inputs named here do not exist), so no training or labelling is lost at its end."""
     (tmp_path / "afile").write_text("not a folder")
     (tmp_path / "adir").mkdir()
-    argv = [a.format(file=tmp_path / "afile", dir=tmp_path / "adir") for a in command]
-    status, err = run_cli(capsys, *argv)
-    assert status == 2 and "Traceback" not in err and str(tmp_path / "a") in err and "Fix:" in err, err
-    assert ("is a directory" in err) or ("is a file" in err), err
+    paths = {"file": tmp_path / "afile", "dir": tmp_path / "adir"}
+    status, err = run_cli(capsys, *[a.format(**paths) for a in command])
+    assert status == 2 and "Traceback" not in err and "Fix:" in err, err
+    assert f": error: {named.format(**paths)}: {message.format(**paths)}. Fix: " in err, err
 
 
 def test_a_store_that_is_not_hdf5_is_named_where_its_hash_is_read(tmp_path: Path) -> None:

@@ -13,6 +13,7 @@ from test_train import MODEL, SETTINGS, _data, _job, _killed_after_first_save
 
 from g2a.inference import model_from_checkpoint, predict_batches
 from g2a.models import load_checkpoint
+from g2a.train import stage as stage_module
 from g2a.train.settings import StageSettings
 from g2a.train.stage import train_stage
 
@@ -96,3 +97,35 @@ def test_a_stage_killed_on_cuda_resumes_to_the_uninterrupted_weights(tmp_path: P
     floats = [key for key in whole if whole[key].dtype.is_floating_point]
     assert all(torch.allclose(whole[key], again[key], rtol=1e-3, atol=1e-4) for key in floats), "resumed weights"
     assert all(torch.equal(whole[key], again[key]) for key in whole if key not in floats)  # BatchNorm's counts
+
+
+@pytest.mark.parametrize("amp", [None, "fp16"])
+def test_a_resumed_cuda_stage_takes_the_saved_optimiser_and_scaler_state(tmp_path: Path,
+                                                                         monkeypatch: pytest.MonkeyPatch,
+                                                                         cuda_backend_flags: None,
+                                                                         amp: str | None) -> None:
+    """What the weights' tolerance cannot show: SGD's momentum buffers come back on the GPU exactly as saved, and
+    fp16's GradScaler takes the saved scale (set here to 1024, which a fresh scaler, at 65536, never has)."""
+    cuda = torch.device("cuda")
+    settings = StageSettings(**SETTINGS, amp=amp)
+    crashed = _killed_after_first_save(settings, _job(tmp_path, "crash"), monkeypatch, cuda)
+    saved = torch.load(crashed.state, map_location="cpu", weights_only=True)
+    if amp == "fp16":
+        saved["scaler"]["scale"] = 1024.0
+        torch.save(saved, crashed.state)
+    restored: dict = {}
+    real_load_state = stage_module.load_state
+
+    def spy_load_state(path, key, run):
+        resumed = real_load_state(path, key, run)
+        restored["scale"] = None if run.scaler is None else run.scaler.get_scale()
+        restored["momentum"] = [state["momentum_buffer"].clone() for state in run.optimizer.state.values()]
+        return resumed
+
+    monkeypatch.setattr(stage_module, "load_state", spy_load_state)
+    train_stage(_data(), settings, MODEL, crashed, cuda)
+    assert restored["scale"] == (1024.0 if amp == "fp16" else None)
+    buffers = [state["momentum_buffer"] for state in saved["optimizer"]["state"].values()]
+    assert len(restored["momentum"]) == len(buffers) and (buffers or amp == "fp16")  # fp16 may skip both steps
+    assert all(m.device.type == "cuda" and torch.equal(m.cpu(), b)
+               for m, b in zip(restored["momentum"], buffers, strict=True))

@@ -80,16 +80,38 @@ def test_a_mixview_stage_adds_its_term_with_the_lambda_ramp_and_its_variant(
     assert mixview_weight(0, 3) == 0.0 and mixview_weight(2, 3) == 1.0
 
 
-@pytest.mark.parametrize(("threshold", "weight"), [(0.0, 1.0), (1.01, 0.0)])
+def _teacher_confident_on_the_left(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """Make the teacher's softmax exactly 1 on the left half of every frame's columns and 0.5 (a tie of two
+    classes) on the rest; returns the list the frames' widths are recorded in."""
+    widths: list[int] = []
+
+    def predict(model, images, precision):
+        logits = torch.full((images.shape[0], 4, *images.shape[2:]), -1e4)  # the toy data's 4 classes
+        left = images.shape[-1] // 2
+        logits[:, 0, :, :left] = 20.0
+        logits[:, :2, :, left:] = 10.0
+        widths.append(images.shape[-1])
+        return logits
+
+    monkeypatch.setattr(stage_module, "_predict", predict)
+    return widths
+
+
+@pytest.mark.parametrize(("threshold", "share"), [(0.5, "all"), (0.75, "left"), (1.01, "none")])
 def test_classmix_weighs_its_term_by_the_share_of_confident_teacher_pixels(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, threshold: float, weight: float) -> None:
-    """Every pixel counts at threshold 0, none above 1: the weight is the share at or above `confidence`."""
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, threshold: float, share: str) -> None:
+    """One weight for every pixel of the mixed batch: the share of its teacher pixels at or above `confidence`
+    (0.5 counts at 0.5), not a per-pixel mask."""
     torch.set_num_threads(1)
     terms, totals = _spy_losses(monkeypatch)
+    widths = _teacher_confident_on_the_left(monkeypatch)
     settings = StageSettings(**{**SETTINGS, "iterations": 2}, unlabelled_loss="classmix", confidence=threshold)
     train_stage(_data(), settings, MODEL, _job(tmp_path, f"classmix{threshold}"), CPU)
+    width = widths[0]
+    weight = {"all": 1.0, "left": (width // 2) / width, "none": 0.0}[share]
     pixel_weights = [w for _, w in terms if w is not None]
-    assert len(pixel_weights) == 2 and all(torch.all(w == weight) for w in pixel_weights)
+    assert len(widths) == 4 and len(pixel_weights) == 2
+    assert all(torch.allclose(w, torch.full_like(w, weight)) for w in pixel_weights)
     for t, total in enumerate(totals):  # ClassMix's term enters at weight 1: its pixels carry the weight
         assert total == pytest.approx(terms[2 * t][0] + terms[2 * t + 1][0], rel=1e-5)
 

@@ -466,7 +466,8 @@ def test_what_a_kind_needs_and_malformed_names_are_refused_before_any_output(
     out = ["--csv", str(tmp_path / "t.csv"), "--markdown", str(tmp_path / "t.md")]
     for args, message in ((["progression"], "`g2a paper progression` needs --stage"),
                           (["adaptability"], "needs --curve"), (["per-class"], "needs --eval and --shares"),
-                          (["qualitative", "--plot", "q.png"], "needs --model and --store and --dataset"),
+                          (["qualitative", "--plot", str(tmp_path / "q.png")],
+                           "needs --model and --store and --dataset"),
                           (["main", "--run", f"Ground-only={go}", "--run", f"Ground-only={go}"],
                            "--run names 'Ground-only' twice"),
                           (["progression", "--stage", f"N3={go}"], "--stage I=CSV needs a whole number I"),
@@ -476,7 +477,7 @@ def test_what_a_kind_needs_and_malformed_names_are_refused_before_any_output(
         capsys.readouterr()
         assert main(["paper", *args, *(out if args[0] != "qualitative" else [])]) == 2, args
         assert message in capsys.readouterr().err, args
-        assert not list(tmp_path.glob("t.*")) and not (tmp_path / "g.png").exists(), args
+        assert not list(tmp_path.glob("[tgq].*")), args
 
 
 def test_the_index_links_a_figure_from_the_pages_folder(tmp_path: Path) -> None:

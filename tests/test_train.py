@@ -81,8 +81,13 @@ def test_settings_of_the_wrong_kind_are_refused_by_key(values: dict, message: st
     """A job's --settings JSON is not checked by the config's schema: its values are typed here."""
     with pytest.raises(ConfigError, match=message):
         stage_settings(values)
-    assert stage_settings({"lr": 1, "amp": None, "scale": [0.5, 1]}).lr == 1  # a whole number is a number
-    assert stage_settings({"iterations": 2400.0}).iterations == 2400  # as JSON schema's integer takes it
+
+
+def test_whole_numbers_pass_as_numbers_and_integral_floats_as_whole_numbers() -> None:
+    """As JSON schema takes them: 1 is a number, 2400.0 an integer (kept as the int 2400)."""
+    assert stage_settings({"lr": 1, "amp": None, "scale": [0.5, 1]}).lr == 1
+    iterations = stage_settings({"iterations": 2400.0}).iterations
+    assert type(iterations) is int and iterations == 2400
 
 
 def test_a_forward_pass_of_one_image_is_refused_before_batchnorm_fails_on_it(tmp_path: Path) -> None:

@@ -289,11 +289,12 @@ def test_every_figure_a_rule_writes_is_in_the_report_with_a_caption() -> None:
     figures = 0
     for path in sorted(rules.glob("*.smk")):
         for block in re.split(r"\n\s*rule\b", path.read_text())[1:]:
-            sections = r"params|log|benchmark|resources|threads|shell|conda|priority|message|wildcard_constraints"
-            outputs = re.search(rf"\n\s*output:\n(.*?)\n\s*(?:{sections}):", block, re.S)
+            # the output: section, to the next line indented as little as its keyword (the next section)
+            outputs = re.search(r"\n([ \t]*)output:[ \t]*\n((?:\1[ \t]+\S.*\n|[ \t]*\n)*)", block)
             if outputs is None:
+                assert "output:" not in block, f"{path.name}: a rule's output: section is not where this looks"
                 continue
-            for match in re.finditer(r'(report\(\s*)?"([^"]+\.png)"(?:,\s*caption="([^"]+)")?', outputs.group(1)):
+            for match in re.finditer(r'(report\(\s*)?"([^"]+\.png)"(?:,\s*caption="([^"]+)")?', outputs.group(2)):
                 reported, png, caption = match.groups()
                 assert reported and caption, f"{path.name}: {png} is not a report item with a caption"
                 assert (rules / caption).resolve().is_file(), f"{path.name}: caption {caption} of {png} is missing"
