@@ -215,6 +215,10 @@ class Chain:
         """Every label shard the chain makes: X_i by N_{i-1} (i = 2..n) and N_i's re-label X_i by N_i (i < n)."""
         return [shard for i in range(2, self.length + 1) for shard in self.pseudolabel_outputs(i).values()]
 
+    def shard_stores(self) -> list[Path]:
+        """The frame stores `shards()` label (the training frames of heights 2..n), which a shard names inside."""
+        return [self.train_frames(i) for i in range(2, self.length + 1)]
+
     def eval_targets(self) -> list[tuple[str, float, Path]]:
         """Every evaluation height of the data set and the test sequence, as (sequence, height, frame store)."""
         targets = [(h.sequence, h.height, self.frames(h.eval.name)) for h in self.spec.heights if h.eval is not None]
@@ -645,8 +649,7 @@ class PaperPlan:
         evaluated = [h for h in self.spec.heights if h.eval is not None and h.height > self.spec.heights[0].height]
         if not evaluated:
             raise ConfigError(f"data set {self.spec.name!r} has no evaluation frames of a flight height",
-                              fix="give a height above the ground view an eval: list (labelled), or leave the "
-                                  "qualitative figure out of paper.parts")
+                              fix="give a height above the ground view an eval: list (labelled frames)")
         wanted = (self.options.get("qualitative") or {}).get("heights")
         if wanted is None:
             picks = sorted({0, len(evaluated) // 2, len(evaluated) - 1})

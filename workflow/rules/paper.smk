@@ -209,7 +209,7 @@ rule paper_qualitative:
         "results/{dataset}/benchmarks/paper/qualitative.tsv"
     conda:
         "../envs/g2a.yaml"
-    threads: 1
+    threads: THREADS["eval"]
     resources:
         mem_mb=2000,
         runtime=10,
@@ -223,6 +223,7 @@ rule paper_pseudolabel_quality:
     """Beyond the paper: how right the main chain's pseudo-labels are at each height, before and after N_i."""
     input:
         shards=lambda wc: [str(p) for p in paper_plan(wc).chain().shards()],
+        frames=lambda wc: [str(p) for p in paper_plan(wc).chain().shard_stores()],  # each shard reads its store
     output:
         table="results/{dataset}/paper/pseudolabel_quality.csv",
         markdown=report("results/{dataset}/paper/pseudolabel_quality.md",
