@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
 from g2a.errors import G2AError
 
-Command = Callable[[argparse.Namespace], int | None]
 # the options naming what a command writes: checked before its work, so that hours of training or labelling are
 # not lost to an output path that cannot be written (a directory, a path under a file, a folder without access)
 OUTPUT_FILES = {"train": ("out", "curve", "state"), "pseudolabel": ("out",), "eval": ("out",),

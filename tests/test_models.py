@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import pickle
@@ -20,7 +19,6 @@ from g2a.errors import ConfigError, G2AError, StaleInputError
 from g2a.models import (
     build_model,
     check_compatible,
-    checkpoint_hash,
     checkpoint_provenance,
     forward_padded,
     load_checkpoint,
@@ -240,7 +238,6 @@ def test_checkpoint_round_trip_is_bitwise(model, tmp_path, fmt):
     assert prov == provenance() | {"g2a_version": prov["g2a_version"]}
     assert prov["g2a_kind"] == "checkpoint" and prov["num_classes"] == 9 and prov["classes"] == CLASSES
     assert prov["dataset"] == "synth" and prov["seed"] == 3 and '"lr": 0.01' in prov["config_json"]
-    assert checkpoint_hash(path) == hashlib.sha256(path.read_bytes()).hexdigest()
     assert [p.name for p in tmp_path.iterdir()] == ["ckpt"]  # atomic: no temporary left behind
     fresh = build_model(9)
     fresh.load_state_dict({k: v for k, v in loaded.items() if not k.startswith("extra.")})

@@ -139,7 +139,7 @@ def test_summary(generated: tuple[Path, DatasetSpec, dict]) -> None:
     test = summary["sequences"]["test"]
     assert test["height"] == "random" and 2.0 <= test["height_range"][0] <= test["height_range"][1] <= 10.0
     assert set(summary["class_shares"]) == set(CLASS_NAMES)
-    assert abs(sum(summary["class_shares"].values()) - 1.0) < 1e-3
+    assert abs(sum(summary["class_shares"].values()) - 1.0) < 1e-4  # of the labelled pixels, rounded to 5 digits
     assert summary["frames_per_second"] > 0 and summary["g2a_version"]
 
 

@@ -20,6 +20,7 @@ from g2a.data.layouts import FrameRef, check_root, listed_csv, read_frame_list
 from g2a.data.palette import IGNORE_COLOUR, colorize
 from g2a.data.spec import DatasetSpec, FrameList, HeightSpec
 from g2a.io import atomic_path, sha256_file
+from g2a.metrics import pixel_shares
 
 PAD = 4
 SWATCH = 12
@@ -61,16 +62,12 @@ class _Lists:
 
 def _shares(spec: DatasetSpec, counts: np.ndarray) -> dict[str, Any]:
     """Class shares (of non-ignored pixels), the ignored share (of all pixels) and the pixel counts."""
-    classes = counts[: spec.num_classes].astype(np.float64)
-    ignored = int(counts[spec.ignore_index])
-    labelled = float(classes.sum())
-    total = labelled + ignored
+    shares, ignored_share = pixel_shares(counts, spec.num_classes)
     return {
-        "class_shares": {name: (float(classes[k]) / labelled if labelled else 0.0)
-                         for k, name in enumerate(spec.classes)},
-        "ignored_share": ignored / total if total else 0.0,
-        "labelled_pixels": int(labelled),
-        "ignored_pixels": ignored,
+        "class_shares": {name: float(shares[k]) for k, name in enumerate(spec.classes)},
+        "ignored_share": ignored_share,
+        "labelled_pixels": int(counts[: spec.num_classes].sum()),
+        "ignored_pixels": int(counts[spec.num_classes:].sum()),
     }
 
 

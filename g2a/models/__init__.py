@@ -10,7 +10,6 @@ from g2a.models.build import (
 )
 from g2a.models.checkpoint import (
     check_compatible,
-    checkpoint_hash,
     checkpoint_provenance,
     load_checkpoint,
     load_trained_state,
@@ -23,7 +22,6 @@ __all__ = [
     "WeightsReport",
     "build_model",
     "check_compatible",
-    "checkpoint_hash",
     "checkpoint_provenance",
     "forward_padded",
     "load_checkpoint",

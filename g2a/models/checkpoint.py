@@ -26,7 +26,7 @@ import safetensors.torch
 import torch
 
 from g2a.errors import G2AError, NotG2AOutputError, StaleInputError
-from g2a.io import atomic_path, sha256_file
+from g2a.io import atomic_path
 from g2a.provenance import provenance_attrs
 
 FORMAT = "g2a-checkpoint/1"
@@ -215,11 +215,6 @@ def read_weights_file(path: str | Path) -> dict[str, torch.Tensor]:
         return _validate_state(content, path, "a weights file")
     raise G2AError("not a weights file (neither a safetensors nor a torch file)", path=path,
                    fix="give a .safetensors or .pth/.pt state dict")
-
-
-def checkpoint_hash(path: str | Path) -> str:
-    """Hex SHA-256 of the checkpoint file's bytes."""
-    return sha256_file(path)
 
 
 def _class_list(classes: Any) -> list[str] | None:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 PLANT, BUILDING, ROAD, SKY, CAR, GROUND, FENCE, POLE, OTHERS = range(9)
 NUM_CLASSES = 9
-IGNORE = 9
 CLASS_NAMES = ("Plant", "Building", "Road", "Sky", "Car", "Ground", "Fence", "Pole", "Others")
 
 # Pixel shares of AirSim-Drone over the whole data set (the paper's per-category table).

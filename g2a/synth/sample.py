@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from g2a.metrics import pixel_shares
 from g2a.synth.camera import route_pose
 from g2a.synth.classes import NUM_CLASSES
 from g2a.synth.render import Renderer
@@ -26,5 +27,4 @@ def route_labels(seed: int, world_id: int, size: tuple[int, int], heights: Seque
 
 def class_shares(labels: np.ndarray) -> np.ndarray:
     """Pixel share of each class among the labelled pixels."""
-    counts = np.bincount(labels.ravel(), minlength=NUM_CLASSES)[:NUM_CLASSES]
-    return counts / counts.sum()
+    return pixel_shares(np.bincount(labels.ravel(), minlength=NUM_CLASSES), NUM_CLASSES)[0]

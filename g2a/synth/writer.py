@@ -25,6 +25,7 @@ from PIL import Image
 
 from g2a.data.spec import DatasetSpec
 from g2a.errors import ConfigError, DataError
+from g2a.metrics import pixel_shares
 from g2a.synth import camera
 from g2a.synth.camera import route_pose
 from g2a.synth.classes import CLASS_NAMES, NUM_CLASSES
@@ -230,8 +231,9 @@ def _write_lists(tmp: Path, plans: list[SequencePlan]) -> None:
 
 
 def _shares(counts: np.ndarray) -> dict[str, float]:
-    total = max(int(counts.sum()), 1)
-    return {name: round(float(counts[c]) / total, 5) for c, name in enumerate(CLASS_NAMES)}
+    """Each class's share of the labelled pixels (as `g2a inspect` gives them), rounded."""
+    shares, _ = pixel_shares(counts, NUM_CLASSES)
+    return {name: round(float(shares[c]), 5) for c, name in enumerate(CLASS_NAMES)}
 
 
 def _summary(spec: DatasetSpec, options: SynthOptions, plans: list[SequencePlan],
