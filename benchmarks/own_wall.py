@@ -12,16 +12,17 @@ Example:
 from __future__ import annotations
 
 import argparse
-import csv
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
+
+from timed_run import read_segments
 
 Interval = tuple[datetime, datetime]
 
 
 @dataclass(frozen=True)
-class Segment:
+class SegmentWall:
     """One segment's seconds, its pauses (listed, and their union within it) and its own seconds."""
 
     start: datetime
@@ -65,14 +66,15 @@ def merged(intervals: list[Interval]) -> list[Interval]:
     return union
 
 
-def segments(segments_file: Path, pauses: list[Interval]) -> list[Segment]:
-    """Each segment of the file with the pauses that fall in it, clipped to it."""
+def segments(segments_file: Path, pauses: list[Interval]) -> list[SegmentWall]:
+    """Each segment of the file (read as timed_run.py writes it) with the pauses that fall in it, clipped to it."""
+    if not segments_file.is_file():
+        raise SystemExit(f"{segments_file}: no such segments file (timed_run.py --segments writes one)")
     out = []
-    with segments_file.open(newline="") as handle:
-        for row in csv.DictReader(handle, delimiter="\t"):
-            start, end = datetime.fromisoformat(row["start"]), datetime.fromisoformat(row["end"])
-            inside = [(max(a, start), min(b, end)) for a, b in pauses if min(b, end) > max(a, start)]
-            out.append(Segment(start, end, len(inside), sum((b - a).total_seconds() for a, b in inside),
+    for segment in read_segments(segments_file):
+        start, end = segment.start, segment.end
+        inside = [(max(a, start), min(b, end)) for a, b in pauses if min(b, end) > max(a, start)]
+        out.append(SegmentWall(start, end, len(inside), sum((b - a).total_seconds() for a, b in inside),
                                sum((b - a).total_seconds() for a, b in merged(inside))))
     return out
 

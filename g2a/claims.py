@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from g2a.errors import ConfigError
 from g2a.metrics import rai
 from g2a.paper import Row, Runs, Scores, gap_closed, main_table_of, read_runs
 
@@ -166,7 +167,8 @@ def claims_table(main: Sequence[Runs], ablations: Sequence[Runs] = (), sampling:
     scores = read_runs(main)
     for name in (GROUND_ONLY, OURS):
         if name not in scores:
-            raise ValueError(f"the claims need a run named {name!r} among the main table's runs")
+            raise ConfigError(f"the claims need a run named {name!r} among the main table's runs",
+                              fix="name the runs with --run as `g2a paper main` does")
     curves = {name: _per_height(s) for name, s in scores.items()}
     table = main_table_of(scores, GROUND_ONLY)  # the RAIs and the gap closed exactly as the main table has them
     rows = [_ground_only_falls(curves[GROUND_ONLY], paper)]
@@ -177,7 +179,8 @@ def claims_table(main: Sequence[Runs], ablations: Sequence[Runs] = (), sampling:
     needed = named | {OURS} if named else set()  # claim 4 compares each ablation with the same seed's Ours
     missing = sorted(needed - set(ablation_curves))
     if missing:
-        raise ValueError(f"the claims name ablation runs {', '.join(missing)} that are not among the ablations")
+        raise ConfigError(f"the claims name ablation runs {', '.join(missing)} that are not among the ablations",
+                          fix="give each with --ablation NAME=CSV, as `g2a paper ablations` does")
     if ablation_curves:
         rows += _ablations(ablation_curves, sampling or {}, without or {}, against or {})
     if ORACLE in curves:

@@ -160,7 +160,8 @@ def pixel_shares(counts: np.ndarray, num_classes: int) -> tuple[np.ndarray, floa
 
 
 def rai(acc: float, baseline: float) -> float:
-    """Relative accuracy improvement (paper, appendix): (acc - baseline) / baseline."""
-    if baseline == 0:
-        raise ValueError("RAI is undefined for a baseline accuracy of 0")
+    """Relative accuracy improvement (paper, appendix): (acc - baseline) / baseline; NaN for a baseline of 0 (or
+    below), where it is undefined: a table shows it as a dash rather than stopping."""
+    if not baseline > 0:
+        return float("nan")
     return float((acc - baseline) / baseline)

@@ -94,10 +94,6 @@ def sample_std(values: Sequence[float] | np.ndarray, axis: int | None = None) ->
     return float(std) if axis is None else std
 
 
-def _safe_rai(value: float, reference: float) -> float:
-    return rai(value, reference) if reference > 0 else float("nan")
-
-
 def reference_scores(scores: Mapping[str, Scores], reference: str) -> Scores:
     """The scores of the RAI's baseline `reference`, which must be one of the runs."""
     if reference not in scores:
@@ -129,8 +125,8 @@ def main_table_of(scores: Mapping[str, Scores], reference: str = "Ground-only") 
         row["mean"] = float(means.mean())
         row["mean_seed_std"] = float(sample_std(means))
         row["std_over_heights"] = float(sample_std(per_height))
-        row["rai_mean"] = float(_safe_rai(per_height.mean(), ref_flight.mean()))
-        row["rai_top"] = float(_safe_rai(per_height[-1], ref_flight[-1]))
+        row["rai_mean"] = float(rai(per_height.mean(), ref_flight.mean()))
+        row["rai_top"] = float(rai(per_height[-1], ref_flight[-1]))
         table.append(row)
     return table
 
@@ -148,7 +144,7 @@ def generalisation_table(runs: Sequence[Runs], reference: str = "Ground-only") -
     for name, s in scores.items():
         test = s.mean_over(s.test)
         table.append({"method": name, "seeds": len(test), "test_miou": float(test.mean()),
-                      "test_seed_std": float(sample_std(test)), "rai": float(_safe_rai(test.mean(), ref_test))})
+                      "test_seed_std": float(sample_std(test)), "rai": float(rai(test.mean(), ref_test))})
     return table
 
 
@@ -204,7 +200,7 @@ def ablation_table(runs: Sequence[Runs], reference: str = "Ground-only") -> list
                     "mean_seed_std": float(sample_std(means))}
         if s.test:
             row["test"] = float(s.mean_over(s.test).mean())
-        row["rai_mean"] = float(_safe_rai(mean, ref_mean))  # of the unrounded means: the reference's is 0
+        row["rai_mean"] = float(rai(mean, ref_mean))  # of the unrounded means: the reference's is 0
         table.append(row)
     return table
 
@@ -234,7 +230,7 @@ def per_class_table(evals: Mapping[str, Path], summary: Mapping[str, Any]) -> li
         row: Row = {"class": c, "share": float(shares.get(c, float("nan")))}
         row.update({n: float(means[n][c]) for n in names})
         if len(names) == 2:
-            row["rai"] = float(_safe_rai(means[names[1]][c], means[names[0]][c]))
+            row["rai"] = float(rai(means[names[1]][c], means[names[0]][c]))
         table.append(row)
     return table
 

@@ -285,13 +285,8 @@ def _claims(args: argparse.Namespace):
         raise G2AError("--interval K=NAME needs a whole number K", fix="give e.g. --interval 2=interval2") from None
     without |= dict(_pairs(args.without, "--without"))
     against |= dict(_pairs(args.against, "--against"))
-    try:
-        table = claims_table(_runs(args.run), _runs(args.ablation), sampling, without, PaperNumbers(**numbers),
-                             against)
-    except ValueError as error:
-        raise G2AError(str(error), fix="name the runs with --run and --ablation as `g2a paper main` and "
-                                       "`g2a paper ablations` do") from None
-    return table, None
+    return claims_table(_runs(args.run), _runs(args.ablation), sampling, without, PaperNumbers(**numbers),
+                        against), None
 
 
 def _config_parts(args: argparse.Namespace) -> tuple[dict[int, str], dict[str, str], dict[str, str],

@@ -255,9 +255,11 @@ def test_ground_only_curve_writes_a_config_g2a_accepts(tmp_path: Path, monkeypat
     assert entry == config["datasets"]["synth"]  # what it returns is what it wrote
 
 
-def test_own_wall_subtracts_the_union_of_the_pauses_clipped_to_each_segment(tmp_path: Path) -> None:
+def test_own_wall_subtracts_the_union_of_the_pauses_clipped_to_each_segment(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     """Two overlapping pauses count once; a pause across a segment's end counts only inside it; a pause between
-    segments not at all."""
+    segments not at all. The segments are read as timed_run.py reads them (a damaged file is named)."""
+    monkeypatch.syspath_prepend(str(BENCHMARKS))  # its `timed_run` import
     own_wall = load("own_wall")
     segments = tmp_path / "wall.tsv"
     segments.write_text("start\tend\tseconds\tjobs\toutcome\tcpu\tcommand\n"
@@ -274,3 +276,8 @@ def test_own_wall_subtracts_the_union_of_the_pauses_clipped_to_each_segment(tmp_
     log.write_text("10:10 yesterday\n")
     with pytest.raises(SystemExit, match="line 1 is not"):
         own_wall.read_pauses(log)
+    segments.write_text("start\tend\n2026-12-20T10:00:00+00:00\t2026-12-20T11:00:00+00:00\n")
+    with pytest.raises(SystemExit, match="wall.tsv: not a segments file of timed_run.py"):
+        own_wall.segments(segments, [])
+    with pytest.raises(SystemExit, match="absent.tsv: no such segments file"):
+        own_wall.segments(tmp_path / "absent.tsv", [])

@@ -8,6 +8,7 @@ import pytest
 from test_paper import write_eval
 
 from g2a.claims import PaperNumbers, claims_table
+from g2a.errors import ConfigError
 from g2a.paper import Runs
 
 GO = {2: 0.50, 3: 0.45, 4: 0.40}
@@ -116,7 +117,7 @@ def test_ablation_claims_compare_the_chains_they_are_named_for(tmp_path: Path) -
     assert rows["4. nearest-neighbour pseudo-labelling helps"] == {
         "claim": "4. nearest-neighbour pseudo-labelling helps", "measured": "0.500 with, 0.600 without (no_nn; -16.7%)",
         "paper": "yes", "holds": "no"}
-    with pytest.raises(ValueError, match="ablation runs missing"):
+    with pytest.raises(ConfigError, match="ablation runs missing.*Fix: give each with --ablation"):
         claims_table(main, ablations, without={"MixView": "missing"})
     # a part dropped on top of another ablation's changes is compared with that ablation, not with Ours
     rows = by_claim(claims_table(main, ablations, without={"MixView (against every_3)": "no_nn"},
@@ -124,9 +125,9 @@ def test_ablation_claims_compare_the_chains_they_are_named_for(tmp_path: Path) -
     assert rows["4. MixView (against every_3) helps"] == {
         "claim": "4. MixView (against every_3) helps",
         "measured": "0.503 with (every_3), 0.600 without (no_nn; -16.1%)", "paper": "yes", "holds": "no"}
-    with pytest.raises(ValueError, match="ablation runs missing"):
+    with pytest.raises(ConfigError, match="ablation runs missing.*Fix: give each with --ablation"):
         claims_table(main, ablations, without={"MixView (against x)": "plain"}, against={"plain": "missing"})
-    with pytest.raises(ValueError, match="a run named 'Ours'"):
+    with pytest.raises(ConfigError, match="a run named 'Ours'.*Fix: name the runs with --run"):
         claims_table(runs(tmp_path, ground_only=GO))
 
 

@@ -147,8 +147,7 @@ def test_out_of_range_labels_are_reported():
 def test_rai():
     assert rai(0.55, 0.5) == pytest.approx(0.1)
     assert rai(0.4, 0.5) == pytest.approx(-0.2)
-    with pytest.raises(ValueError, match="undefined for a baseline accuracy of 0"):
-        rai(0.3, 0.0)
+    assert math.isnan(rai(0.3, 0.0))  # undefined: a dash in the tables
 
 
 def test_pixel_shares_are_of_the_labelled_pixels_and_the_ignored_share_of_all() -> None:
