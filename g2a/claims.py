@@ -21,6 +21,7 @@ import numpy as np
 from g2a.errors import ConfigError
 from g2a.metrics import rai
 from g2a.paper import Row, Runs, Scores, gap_closed, main_table_of, read_runs
+from g2a.report import NO_VALUE
 
 GROUND_ONLY, OURS, ORACLE = "Ground-only", "Ours", "Oracle"
 PSEUDO_LABELING, CLASSMIX = "Pseudo-Labeling", "ClassMix"
@@ -109,7 +110,7 @@ def _oracle_bounds(curves: Mapping[str, Mapping[float, float]], table: Sequence[
     return [
         _row("5. the Oracle bounds every method at every height",
              "at every height" if not beaten else "not: " + ", ".join(beaten), "yes", _yes(not beaten)),
-        _row("5. share of the Ground-only to Oracle gap that Ours closes", f"{closed:.1%}", "—", "—"),
+        _row("5. share of the Ground-only to Oracle gap that Ours closes", f"{closed:.1%}", NO_VALUE, NO_VALUE),
     ]
 
 
@@ -126,12 +127,12 @@ def _variants(curves: Mapping[str, Mapping[float, float]], table: Mapping[str, R
         measured = f"{_mean(curve):.3f} against {ours:.3f} ({rai(_mean(curve), ours):+.1%})"
         if np.isnan(spread):
             measured += "; one seed: no spread to judge by"
-            holds = "—"
+            holds = NO_VALUE
         else:
             measured += f"; Ours' spread over {table[OURS]['seeds']} seeds {spread:.3f}"
             holds = _yes(lead > spread)
         rows.append(_row(f"beyond the paper: {name} above Ours on the mean by more than Ours' spread over seeds "
-                         "(kept if so)", measured, "—", holds))
+                         "(kept if so)", measured, NO_VALUE, holds))
     return rows
 
 

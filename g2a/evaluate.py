@@ -173,15 +173,11 @@ def pseudolabel_quality_table(rows: list[dict[str, Any]]) -> list[dict[str, Any]
     table = []
     for i in sorted(heights):
         before, after, up = miou.get((i, i - 1), nan), miou.get((i, i), nan), miou.get((i + 1, i), nan)
-        table.append({"stage": f"N{i}", "height": f"{heights[i]:g} m", "X_i by N_(i-1)": _or_dash(before),
-                      "X_i by N_i": _or_dash(after), "change": _or_dash(after - before),
-                      "X_(i+1) by N_i": _or_dash(up), "step": _or_dash(up - after)})
-    changes, steps = ([r[k] for r in table if r[k] != "—"] for k in ("change", "step"))
+        table.append({"stage": f"N{i}", "height": f"{heights[i]:g} m", "X_i by N_(i-1)": before,
+                      "X_i by N_i": after, "change": after - before, "X_(i+1) by N_i": up, "step": up - after})
+    changes, steps = ([r[k] for r in table if not np.isnan(r[k])] for k in ("change", "step"))
     if changes or steps:
         table.append({"stage": "all", "height": "", "X_i by N_(i-1)": "", "X_i by N_i": "",
                       "change": float(sum(changes)), "X_(i+1) by N_i": "", "step": float(sum(steps))})
     return table
 
-
-def _or_dash(value: float) -> float | str:
-    return "—" if np.isnan(value) else value

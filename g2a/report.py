@@ -89,7 +89,10 @@ def markdown_table(table: list[dict[str, object]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+NO_VALUE = "—"  # a table cell without a number: NaN (no such height, an undefined RAI) or a claim with no paper side
+
+
 def _cell(value: object) -> str:
     if isinstance(value, float):
-        return "–" if math.isnan(value) else f"{value:.3f}"
+        return NO_VALUE if math.isnan(value) else f"{value:.3f}"
     return str(value)

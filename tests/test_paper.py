@@ -141,7 +141,7 @@ def test_progression_and_ablations(tmp_path: Path) -> None:
     ablations = ablation_table([Runs("Ground-only", (n1,)), Runs("no_mixview", (n2,))])
     assert ablations[1]["mean"] == pytest.approx(0.5) and ablations[1]["rai_mean"] == pytest.approx(0.25)
     assert math.isnan(ablations[1]["mean_seed_std"])  # one seed
-    assert "| no_mixview | 1 | 0.500 | – |" in markdown_table(ablations)
+    assert "| no_mixview | 1 | 0.500 | — |" in markdown_table(ablations)
     seeds = ablation_table([Runs("Ground-only", (n1,)), Runs("no_mixview", (n1, n2))])[1]
     assert seeds["seeds"] == 2 and seeds["mean"] == pytest.approx(0.45)
     assert seeds["mean_seed_std"] == pytest.approx(0.05 * 2**0.5)  # the seeds' means over heights: 0.4 and 0.5
@@ -391,7 +391,7 @@ def test_ablation_rai_compares_unrounded_means(tmp_path: Path) -> None:
     table = ablation_table([Runs("Ground-only", (n1,)), Runs("no_mixview", (n2,))])
     assert table[0]["mean"] == pytest.approx(0.123457) and table[0]["rai_mean"] == 0.0
     assert table[1]["rai_mean"] == pytest.approx(0.2 / 0.123457 - 1)
-    assert markdown_table(table).splitlines()[2] == "| Ground-only | 1 | 0.123 | – | 0.200 | 0.000 |"
+    assert markdown_table(table).splitlines()[2] == "| Ground-only | 1 | 0.123 | — | 0.200 | 0.000 |"
 
 
 def test_tables_round_once_in_markdown_and_to_six_decimals_in_csv(tmp_path: Path) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -16,6 +17,7 @@ from g2a.data.store import read_frame_store
 from g2a.errors import DataError, StaleInputError
 from g2a.evaluate import evaluate_shard, pseudolabel_quality_table
 from g2a.metrics import mean_iou
+from g2a.report import markdown_table
 
 
 def _prepared(tmp_path: Path, layout: str = "airsim") -> tuple[Path, Path]:
@@ -138,7 +140,8 @@ def test_the_table_walks_each_stage_s_labels_through_training_and_one_height_up(
     assert table[0]["change"] == pytest.approx(0.1) and table[0]["X_(i+1) by N_i"] == 0.45
     assert table[0]["step"] == pytest.approx(-0.15)
     assert table[1]["change"] == pytest.approx(0.05) and table[1]["step"] == pytest.approx(-0.2)
-    assert table[2]["X_i by N_(i-1)"] == 0.3 and table[2]["X_i by N_i"] == "—" and table[2]["step"] == "—"
+    assert table[2]["X_i by N_(i-1)"] == 0.3 and math.isnan(table[2]["X_i by N_i"]) and math.isnan(table[2]["step"])
+    assert "| N4 | 4 m | 0.300 | — | — | — | — |" in markdown_table(table)  # no re-label or height above it
     # the last row adds each stage's change and step up (not the last one, not their mean)
     assert table[3]["change"] == pytest.approx(0.15) and table[3]["step"] == pytest.approx(-0.35)
     with pytest.raises(ValueError, match="not a chain's shard name"):
