@@ -275,7 +275,7 @@ def register_pseudolabel(sub: argparse._SubParsersAction, add_config: AddConfig)
 
 
 def run_pseudolabel(args: argparse.Namespace) -> int:
-    from g2a.config import load_config
+    from g2a.config import load_config, schema_default
     from g2a.errors import G2AError
     from g2a.pseudolabel import pseudolabel
 
@@ -291,7 +291,8 @@ def run_pseudolabel(args: argparse.Namespace) -> int:
     device = _runtime(args, config)
     for frames, height, out in zip(args.frames, args.height, args.out, strict=True):
         written = pseudolabel(Path(args.checkpoint), Path(frames), Path(out), height=height, device=device,
-                              batch_size=options.get("batch_size", 32), confidence=confidence,
+                              batch_size=options.get("batch_size", schema_default("pseudolabel", "batch_size")),
+                              confidence=confidence,
                               amp=options.get("amp"), scales=scales, hflip=hflip, progress=not args.no_progress)
         print(f"wrote {written}")
     return 0
@@ -326,7 +327,7 @@ def _eval_target(text: str) -> Any:
 
 
 def run_eval(args: argparse.Namespace) -> int:
-    from g2a.config import dataset_spec, load_config
+    from g2a.config import dataset_spec, load_config, schema_default
     from g2a.device import resolve_precision
     from g2a.evaluate import evaluate, write_eval_csv
 
@@ -337,7 +338,8 @@ def run_eval(args: argparse.Namespace) -> int:
     options = config.get("eval", {})
     precision = resolve_precision(options.get("amp"), device, key="eval.amp")
     dataset_classes = {name: dataset_spec(config, name).classes for name in config.get("datasets") or {}}
-    rows = evaluate(checkpoint, targets, device=device, batch_size=options.get("batch_size", 32),
+    rows = evaluate(checkpoint, targets, device=device,
+                    batch_size=options.get("batch_size", schema_default("eval", "batch_size")),
                     precision=precision, progress=not args.no_progress, dataset_classes=dataset_classes)
     write_eval_csv(Path(args.out), rows, checkpoint, args.model_name or checkpoint.stem, targets, precision)
     for row in rows:

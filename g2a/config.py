@@ -30,6 +30,19 @@ def schema() -> dict[str, Any]:
     return json.loads(SCHEMA_PATH.read_text())
 
 
+def schema_default(*keys: str) -> Any:
+    """The schema's `default` of the config key `keys` (e.g. "eval", "batch_size"): the one place it is set."""
+    node = schema()
+    for key in keys:
+        node = node["properties"][key]
+    return node["default"]
+
+
+def default_threads() -> dict[str, int]:
+    """Each rule kind's threads when `threads:` leaves it out (the schema's defaults)."""
+    return {kind: entry["default"] for kind, entry in schema()["properties"]["threads"]["properties"].items()}
+
+
 def normalize_stage_keys(config: dict[str, Any], source: str | Path = "config") -> None:
     """Key `stages:` by the stage number as text, as every reader looks it up (YAML reads an unquoted `1:` as
     a number); a stage given both ways with different settings is refused, since which one was meant to win

@@ -149,16 +149,6 @@ def pixel_accuracy(cm: np.ndarray) -> float:
     return float(np.trace(cm) / total) if total > 0 else float("nan")
 
 
-def pixel_shares(counts: np.ndarray, num_classes: int) -> tuple[np.ndarray, float]:
-    """Each class's share of the labelled pixels, and the share of all pixels that are none of the classes
-    (ignored), from per-id pixel counts (ids >= num_classes are ignored); zeros where nothing is counted."""
-    counts = np.asarray(counts, dtype=np.float64)
-    classes = counts[:num_classes]
-    labelled, total = float(classes.sum()), float(counts.sum())
-    shares = classes / labelled if labelled else np.zeros(num_classes)
-    return shares, ((total - labelled) / total if total else 0.0)
-
-
 def rai(acc: float, baseline: float) -> float:
     """Relative accuracy improvement (paper, appendix): (acc - baseline) / baseline; NaN for a baseline of 0 (or
     below), where it is undefined: a table shows it as a dash rather than stopping."""

@@ -53,10 +53,11 @@ def code_version() -> str:
 
 # sources whose change reruns a rule kind (README, "What triggers a rerun")
 RULE_SOURCES = {
-    "synth": ["synth", "data/spec.py", "io.py"],  # spec.py: the sequences and lists it renders
+    "synth": ["synth", "data/spec.py", "data/shares.py", "io.py"],  # spec.py: the sequences and lists it renders
     # what `g2a prepare` runs (data/prepare.py's imports), not the montage or palette helpers beside it
     "prepare": ["data/prepare.py", "data/images.py", "data/layouts.py", "data/spec.py", "data/store.py", "io.py"],
-    "inspect": ["data/inspect.py", "data/images.py", "data/layouts.py", "data/spec.py", "data/palette.py", "io.py"],
+    "inspect": ["data/inspect.py", "data/images.py", "data/layouts.py", "data/spec.py", "data/palette.py",
+                "data/shares.py", "io.py"],
     # train/settings.py: the network a checkpoint is rebuilt as (model_settings)
     "pseudolabel": ["pseudolabel.py", "inference.py", "models", "augment.py", "data/shard.py", "data/store.py",
                     "device.py", "train/settings.py"],

@@ -12,6 +12,7 @@ from PIL import Image
 
 from g2a.data.inspect import default_font, format_report, inspect_dataset, montage_layout
 from g2a.data.palette import colorize
+from g2a.data.shares import pixel_shares
 from g2a.data.spec import DatasetSpec
 from g2a.errors import DataError
 
@@ -94,3 +95,10 @@ def test_montage_without_a_font(airsim_spec: DatasetSpec, tmp_path: Path,
     layout = montage_layout(airsim_spec, ["1 m\ncar00", "2 m\nuav02", "3 m\nuav03", "test\nuav_test2"])
     with Image.open(report["montage"]) as image:
         assert image.size == (layout.width, layout.height)
+
+
+def test_pixel_shares_are_of_the_labelled_pixels_and_the_ignored_share_of_all() -> None:
+    shares, ignored = pixel_shares(np.array([3, 1, 0, 4, 0]), 3)  # ids 3 and 4 are not classes
+    assert shares.tolist() == [0.75, 0.25, 0.0] and ignored == 0.5
+    shares, ignored = pixel_shares(np.zeros(4, np.int64), 3)
+    assert shares.tolist() == [0.0, 0.0, 0.0] and ignored == 0.0

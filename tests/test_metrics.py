@@ -15,7 +15,6 @@ from g2a.metrics import (
     iou_per_class,
     mean_iou,
     pixel_accuracy,
-    pixel_shares,
     rai,
 )
 
@@ -148,10 +147,3 @@ def test_rai():
     assert rai(0.55, 0.5) == pytest.approx(0.1)
     assert rai(0.4, 0.5) == pytest.approx(-0.2)
     assert math.isnan(rai(0.3, 0.0))  # undefined: a dash in the tables
-
-
-def test_pixel_shares_are_of_the_labelled_pixels_and_the_ignored_share_of_all() -> None:
-    shares, ignored = pixel_shares(np.array([3, 1, 0, 4, 0]), 3)  # ids 3 and 4 are not classes
-    assert shares.tolist() == [0.75, 0.25, 0.0] and ignored == 0.5
-    shares, ignored = pixel_shares(np.zeros(4, np.int64), 3)
-    assert shares.tolist() == [0.0, 0.0, 0.0] and ignored == 0.0

@@ -9,7 +9,7 @@ from typing import Any
 import pytest
 from fixtures import fixture_config
 
-from g2a.config import dataset_spec
+from g2a.config import dataset_spec, default_threads, schema_default
 from g2a.errors import ConfigError, DataError
 from g2a.workflow import (
     Baselines,
@@ -446,3 +446,13 @@ def test_stage_numbers_without_rules_are_exactly_those_no_stage_rule_has(stages:
     for number in range(1500):
         assert bool(pattern.fullmatch(str(number))) == (number == 0 or number > stages), number
     assert pattern.fullmatch("03") and pattern.fullmatch("010")  # a leading zero names no rule either
+
+
+def test_every_thread_kind_a_rule_takes_has_its_default_in_the_schema() -> None:
+    """`threads:` may leave any kind out: the schema's defaults (2 a job, 1 for a frame store) fill it in, one
+    per THREADS["kind"] the rules use, and the batch sizes the commands fall back on are the schema's too."""
+    rules = Path(__file__).resolve().parents[1] / "workflow" / "rules"
+    used = {kind for path in rules.glob("*.smk") for kind in re.findall(r'THREADS\["(\w+)"\]', path.read_text())}
+    assert default_threads() == {"train": 2, "pseudolabel": 2, "eval": 2, "prepare": 1, "synth": 2}
+    assert used == set(default_threads())
+    assert schema_default("eval", "batch_size") == schema_default("pseudolabel", "batch_size") == 32

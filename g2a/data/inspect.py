@@ -20,7 +20,7 @@ from g2a.data.layouts import FrameRef, check_root, listed_csv, read_frame_list
 from g2a.data.palette import IGNORE_COLOUR, colorize
 from g2a.data.spec import DatasetSpec, FrameList, HeightSpec
 from g2a.io import atomic_path, sha256_file
-from g2a.metrics import pixel_shares
+from g2a.data.shares import pixel_shares
 
 PAD = 4
 SWATCH = 12

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from g2a.metrics import pixel_shares
+from g2a.data.shares import pixel_shares
 from g2a.synth.camera import route_pose
 from g2a.synth.classes import NUM_CLASSES
 from g2a.synth.render import Renderer

@@ -23,9 +23,9 @@ from typing import Any
 import numpy as np
 from PIL import Image
 
+from g2a.data.shares import pixel_shares
 from g2a.data.spec import DatasetSpec
 from g2a.errors import ConfigError, DataError
-from g2a.metrics import pixel_shares
 from g2a.synth import camera
 from g2a.synth.camera import route_pose
 from g2a.synth.classes import CLASS_NAMES, NUM_CLASSES

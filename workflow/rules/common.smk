@@ -4,7 +4,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from g2a.config import dataset_spec, default_datasets, most_stages
+from g2a.config import dataset_spec, default_datasets, default_threads, most_stages
 from g2a.workflow import (
     MAIN_CHAIN,
     Baselines,
@@ -78,7 +78,7 @@ def expand_stage_overrides():
 
 expand_stage_overrides()
 # two training jobs on the same cores slow each other down 5x: train jobs get every core they are given
-THREADS = {"train": 2, "pseudolabel": 2, "eval": 2, "prepare": 1, "synth": 2, **config.get("threads", {})}
+THREADS = {**default_threads(), **config.get("threads", {})}
 
 
 # the effective config (files + --config overrides) that the jobs' g2a commands read; which settings
