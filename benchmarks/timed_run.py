@@ -112,7 +112,7 @@ def read_segments(path: Path) -> list[Segment]:
         return [Segment(datetime.fromisoformat(r["start"]), float(r["seconds"]), int(r["jobs"]), r["outcome"],
                         r["cpu"], r["command"]) for r in rows]
     except (KeyError, TypeError, ValueError) as error:
-        sys.exit(f"{path}: not a segments file of timed_run.py ({error}); name another file with --segments")
+        sys.exit(f"{path}: not a segments file of timed_run.py ({error}); give the file its --segments wrote")
 
 
 def write_segments(path: Path, segments: list[Segment]) -> None:

@@ -48,8 +48,16 @@ def _mean(curve: Mapping[float, float]) -> float:
     return float(np.mean(list(curve.values())))
 
 
-def _yes(holds: bool) -> str:
+def _yes(holds: bool, *numbers: float) -> str:
+    """The verdict; none (a dash) where a number it rests on is undefined (an RAI against a score of 0)."""
+    if any(np.isnan(n) for n in numbers):
+        return NO_VALUE
     return "yes" if holds else "no"
+
+
+def _pct(value: float) -> str:
+    """A relative change as a signed percentage; a dash where it is undefined (NaN)."""
+    return NO_VALUE if np.isnan(value) else f"{value:+.1%}"
 
 
 def _row(claim: str, measured: str, paper: str, holds: str) -> Row:
@@ -60,10 +68,14 @@ def _ground_only_falls(go: Mapping[float, float], paper: PaperNumbers) -> Row:
     heights = sorted(go)
     steps = [rai(go[b], go[a]) for a, b in zip(heights, heights[1:], strict=False)]
     drop = rai(go[heights[-1]], go[heights[0]])
-    measured = (f"{drop:+.1%} from {heights[0]:g} to {heights[-1]:g} m; {sum(s < 0 for s in steps)} of "
-                f"{len(steps)} steps down, the largest {min(steps):+.1%}")
+    measured = f"{_pct(drop)} from {heights[0]:g} to {heights[-1]:g} m; "
+    if steps:
+        measured += f"{sum(s < 0 for s in steps)} of {len(steps)} steps down, the largest {_pct(min(steps))}"
+    else:
+        measured += "one flight height: no steps"
+    holds = _yes(all(s < 0 for s in steps), *steps) if steps else NO_VALUE
     return _row(f"1. Ground-only falls steadily with height ({heights[0]:g} to {heights[-1]:g} m)", measured,
-                f"{paper.ground_only_drop:+.1%}", _yes(all(s < 0 for s in steps)))
+                _pct(paper.ground_only_drop), holds)
 
 
 def _ours_above_ground_only(ours: Mapping[float, float], go: Mapping[float, float], table: Mapping[str, Row],
@@ -73,16 +85,16 @@ def _ours_above_ground_only(ours: Mapping[float, float], go: Mapping[float, floa
     below = [h for h in upper if ours[h] <= go[h]]
     lower = [h for h in sorted(go) if h < paper.from_height and ours[h] <= go[h]]
     parts = [f"above at {len(upper) - len(below)} of {len(upper)} heights from {paper.from_height:g} m up"]
-    parts += [f"not at {h:g} m ({rai(ours[h], go[h]):+.1%})" for h in below]
-    parts += [f"under {paper.from_height:g} m, not at {h:g} m ({rai(ours[h], go[h]):+.1%})" for h in lower]
+    parts += [f"not at {h:g} m ({_pct(rai(ours[h], go[h]))})" for h in below]
+    parts += [f"under {paper.from_height:g} m, not at {h:g} m ({_pct(rai(ours[h], go[h]))})" for h in lower]
     rai_mean, rai_top = float(table[OURS]["rai_mean"]), float(table[OURS]["rai_top"])  # type: ignore[arg-type]
     return [
         _row(f"2. Ours above Ground-only at every height from {paper.from_height:g} m up", "; ".join(parts),
              "every height", _yes(not below)),
-        _row("2. mean RAI of Ours against Ground-only at least the paper's", f"{rai_mean:+.1%}",
-             f"{paper.rai_mean:+.1%}", _yes(rai_mean >= paper.rai_mean)),
-        _row(f"2. RAI of Ours at the top height ({top:g} m) at least the paper's", f"{rai_top:+.1%}",
-             f"{paper.rai_top:+.1%}", _yes(rai_top >= paper.rai_top)),
+        _row("2. mean RAI of Ours against Ground-only at least the paper's", _pct(rai_mean),
+             _pct(paper.rai_mean), _yes(rai_mean >= paper.rai_mean, rai_mean)),
+        _row(f"2. RAI of Ours at the top height ({top:g} m) at least the paper's", _pct(rai_top),
+             _pct(paper.rai_top), _yes(rai_top >= paper.rai_top, rai_top)),
     ]
 
 
@@ -97,7 +109,7 @@ def _ours_above_baselines(curves: Mapping[str, Mapping[float, float]], paper: Pa
                          "yes", _yes(ours > other)))
         below = paper_rai < 0  # the paper's verdict: below Ground-only, or not (AIRs-Street's Pseudo-Labeling: level)
         rows.append(_row(f"3. {baseline} {'below' if below else 'not below'} Ground-only on the mean, as in the paper",
-                         f"{other:.3f} against {go:.3f} ({rai(other, go):+.1%})", f"{paper_rai:+.1%}",
+                         f"{other:.3f} against {go:.3f} ({_pct(rai(other, go))})", _pct(paper_rai),
                          _yes((other < go) == below)))
     return rows
 
@@ -124,7 +136,7 @@ def _variants(curves: Mapping[str, Mapping[float, float]], table: Mapping[str, R
         if not name.startswith(f"{OURS} + "):
             continue
         lead = _mean(curve) - ours
-        measured = f"{_mean(curve):.3f} against {ours:.3f} ({rai(_mean(curve), ours):+.1%})"
+        measured = f"{_mean(curve):.3f} against {ours:.3f} ({_pct(rai(_mean(curve), ours))})"
         if np.isnan(spread):
             measured += "; one seed: no spread to judge by"
             holds = NO_VALUE
@@ -149,7 +161,7 @@ def _ablations(curves: Mapping[str, Mapping[float, float]], sampling: Mapping[in
         base = against.get(name, OURS)
         with_part, other = _mean(curves[base]), _mean(curves[name])
         measured = (f"{with_part:.3f} with{'' if base == OURS else f' ({base})'}, {other:.3f} without "
-                    f"({name}; {rai(with_part, other):+.1%})")
+                    f"({name}; {_pct(rai(with_part, other))})")
         rows.append(_row(f"4. {part} helps", measured, "yes", _yes(with_part > other)))
     return rows
 

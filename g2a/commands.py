@@ -109,18 +109,23 @@ def run_inspect(args: argparse.Namespace) -> int:
 
 
 # --- shared by the training-side stages ---------------------------------------------------------------
-def _add_runtime(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--threads", type=int, default=2,
-                        help="torch CPU threads (= the job's cores; under torchrun shared by the processes)")
+def _add_runtime(parser: argparse.ArgumentParser, kind: str) -> None:
+    """--threads (default: the schema's threads.<kind>, as the workflow's rule of that kind), --device and
+    --no-progress."""
+    parser.add_argument("--threads", type=int, help=f"torch CPU threads (= the job's cores; under torchrun shared by "
+                                                    f"the processes; default: threads.{kind}'s default, 2)")
+    parser.set_defaults(threads_kind=kind)
     parser.add_argument("--device", help="auto, cpu, cuda or cuda:N (default: the config's device)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def _runtime(args: argparse.Namespace, config: dict, processes: int = 1):
     """Set the thread count (the job's threads shared by its `processes`) and resolve the device."""
+    from g2a.config import default_threads
     from g2a.device import resolve_device, set_threads
 
-    set_threads(max(1, args.threads // processes))
+    threads = args.threads if args.threads is not None else default_threads()[args.threads_kind]
+    set_threads(max(1, threads // processes))
     return resolve_device(args.device or config.get("device", "auto"))
 
 
@@ -142,7 +147,7 @@ def register_train(sub: argparse._SubParsersAction, add_config: AddConfig) -> No
     p.add_argument("--curve", help="training-curve CSV (default: beside --out, N2.pt -> N2.curve.csv)")
     p.add_argument("--state", help="resumable state file (default: beside --out, N2.pt -> .N2.pt.state); one "
                                    "this run cannot resume is moved to <state>.previous (.previous.2, ...)")
-    _add_runtime(p)
+    _add_runtime(p, "train")
     p.set_defaults(func=run_train)
 
 
@@ -270,7 +275,7 @@ def register_pseudolabel(sub: argparse._SubParsersAction, add_config: AddConfig)
                         "(default: pseudolabel.scales, [1.0])")
     p.add_argument("--hflip", action=argparse.BooleanOptionalAction, default=None,
                    help="also average over the mirrored frame (default: pseudolabel.hflip, off)")
-    _add_runtime(p)
+    _add_runtime(p, "pseudolabel")
     p.set_defaults(func=run_pseudolabel)
 
 
@@ -307,7 +312,7 @@ def register_eval(sub: argparse._SubParsersAction, add_config: AddConfig) -> Non
                    help="a labelled frame store and its height ('nan' for random heights); repeatable")
     p.add_argument("--model-name", help="model column of the CSV (default: the checkpoint's stem)")
     p.add_argument("--out", required=True, help="CSV to write")
-    _add_runtime(p)
+    _add_runtime(p, "eval")
     p.set_defaults(func=run_eval)
 
 

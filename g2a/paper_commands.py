@@ -117,7 +117,7 @@ def register_paper(sub: argparse._SubParsersAction, add_config: AddConfig) -> No
     p.add_argument("--frames", type=int, default=1, help="qualitative: frames per store (default: %(default)s)")
     p.add_argument("--section", action="append", default=[], metavar="TITLE=FILE",
                    help="index: a Markdown table or PNG of the index, in order")
-    p.add_argument("--threads", type=int, default=1, help="qualitative: torch CPU threads")
+    p.add_argument("--threads", type=int, help="qualitative: torch CPU threads (default: threads.eval's default, 2)")
     p.add_argument("--device", help="qualitative: auto, cpu, cuda or cuda:N (default: the config's device)")
     p.add_argument("--csv", help="table to write")
     p.add_argument("--markdown", help="Markdown table to write")
@@ -230,7 +230,7 @@ def _adaptability(args: argparse.Namespace):
             curves.setdefault(method, {})[float(height)] = Path(path)
         except ValueError:
             raise G2AError(f"--curve {key}={path} is not METHOD@HEIGHT=CSV",
-                           fix="give e.g. --curve ours@6=results/synth/eval/N6.csv (HEIGHT in metres)") from None
+                           fix="give e.g. --curve Ours@6=results/synth/eval_N6.csv (HEIGHT in metres)") from None
     table = adaptability_table(curves)
     return table, lambda out, provenance: plot_adaptability(table, out, provenance)
 
@@ -278,7 +278,8 @@ def _claims(args: argparse.Namespace):
         try:
             numbers[key] = float(value)
         except ValueError:
-            raise G2AError(f"--paper {key}={value}: not a number", fix=f"give e.g. --paper {key}=0.208") from None
+            raise G2AError(f"--paper {key}={value}: not a number",
+                           fix=f"give a number, e.g. --paper {key}=0.5") from None
     try:
         sampling |= {int(k): name for k, name in _pairs(args.interval, "--interval")}
     except ValueError:
@@ -307,13 +308,13 @@ def _config_parts(args: argparse.Namespace) -> tuple[dict[int, str], dict[str, s
 
 
 def _qualitative(args: argparse.Namespace, provenance: dict[str, str]) -> int:
-    from g2a.config import dataset_spec, load_config
+    from g2a.config import dataset_spec, default_threads, load_config
     from g2a.device import resolve_device, set_threads
     from g2a.figures import qualitative_figure
 
     config = load_config(args.config)
     spec = dataset_spec(config, args.dataset)
-    set_threads(args.threads)
+    set_threads(args.threads if args.threads is not None else default_threads()["eval"])
     device = resolve_device(args.device or config.get("device", "auto"))
     models = {name: Path(p) for name, p in _pairs(args.model, "--model")}
     stores = [(label, Path(p)) for label, p in _pairs(args.store, "--store")]

@@ -79,8 +79,8 @@ def write_table(path: Path, table: list[dict[str, object]], provenance: dict[str
 
 
 def markdown_table(table: list[dict[str, object]]) -> str:
-    """The summary table as Markdown (for the README and the report); a float to 3 decimals, NaN as "–" (a
-    seeds' spread of one seed, the RAI of a class Ground-only never finds)."""
+    """The summary table as Markdown (for the README and the report); a float to 3 decimals, NaN as NO_VALUE
+    (a seeds' spread of one seed, the RAI of a class Ground-only never finds)."""
     columns = list(table[0])
     lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
     for row in table:

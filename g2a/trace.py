@@ -85,7 +85,8 @@ def _text_record(path: Path) -> str:
     if path.suffix == ".json":
         summary = json.loads(path.read_text())
         if not isinstance(summary, dict) or "provenance" not in summary:
-            raise NotG2AOutputError("JSON file has no g2a provenance", path=path)
+            raise NotG2AOutputError("JSON file has no g2a provenance", path=path,
+                                    fix="give a summary g2a wrote (g2a inspect --json), or rebuild it")
         return json.dumps(summary["provenance"])
     if path.suffix == ".png":
         from PIL import Image
@@ -96,13 +97,14 @@ def _text_record(path: Path) -> str:
             text = getattr(image, "text", {}).get(PNG_PROVENANCE_KEY)
         if text is None:
             raise NotG2AOutputError("PNG has no g2a provenance", path=path,
-                           fix="redraw it with the g2a that made it (snakemake)")
+                                    fix="redraw it with the g2a that made it (snakemake)")
         return text
     from g2a.provenance import CSV_PROVENANCE_PREFIX
 
     first = path.read_text().split("\n", 1)[0]
     if not first.startswith(CSV_PROVENANCE_PREFIX):
-        raise NotG2AOutputError("CSV has no g2a provenance line", path=path)
+        raise NotG2AOutputError("CSV has no g2a provenance line", path=path,
+                                fix="give a table g2a wrote (an eval CSV, a paper table), or rebuild it")
     return first.removeprefix(CSV_PROVENANCE_PREFIX)
 
 

@@ -52,6 +52,19 @@ def test_each_claim_of_the_main_table_holds_or_fails_on_its_numbers(tmp_path: Pa
     assert not any(str(claim).startswith("4.") for claim in rows)  # no ablations given
 
 
+def test_claims_on_one_flight_height_or_a_ground_only_of_zero_have_a_dash_not_a_verdict(tmp_path: Path) -> None:
+    """No steps to fall by at one height, and no RAI against an mIoU of 0: those cells are a dash (one line per
+    claim still), never a crash or a 'no' drawn from NaN."""
+    rows = by_claim(claims_table(runs(tmp_path, ground_only={2: 0.5}, ours={2: 0.6})))
+    falls = rows["1. Ground-only falls steadily with height (2 to 2 m)"]
+    assert falls["measured"] == "+0.0% from 2 to 2 m; one flight height: no steps" and falls["holds"] == "—"
+    rows = by_claim(claims_table(runs(tmp_path, ground_only={2: 0.0, 3: 0.0}, ours={2: 0.1, 3: 0.2})))
+    assert rows["1. Ground-only falls steadily with height (2 to 3 m)"]["holds"] == "—"
+    mean_rai = rows["2. mean RAI of Ours against Ground-only at least the paper's"]
+    assert (mean_rai["measured"], mean_rai["holds"]) == ("—", "—")
+    assert rows["2. RAI of Ours at the top height (3 m) at least the paper's"]["holds"] == "—"
+
+
 VARIANT = "beyond the paper: Ours + {} above Ours on the mean by more than Ours' spread over seeds (kept if so)"
 
 

@@ -415,3 +415,23 @@ def test_eval_checks_every_target_before_it_predicts_any(tmp_path: Path, capsys:
     err = capsys.readouterr().err
     assert str(n1) in err and "instead of ['Tree'," in err
     assert predicted == [] and not (tmp_path / "e.csv").exists()
+
+
+@pytest.mark.parametrize(("argv", "threads"), [
+    (["eval", "--checkpoint", "c.pt", "--target", "a:2:s.h5", "--out", "e.csv"], 2),
+    (["eval", "--checkpoint", "c.pt", "--target", "a:2:s.h5", "--out", "e.csv", "--threads", "1"], 1),
+    (["train", "--stage", "N2", "--labelled", "x.h5", "--out", "N2.pt"], 2),
+])
+def test_a_stage_command_without_threads_takes_its_rule_kinds_default(argv: list[str], threads: int) -> None:
+    """What the workflow's rule of that kind would give it (the schema's threads.<kind>), not a number of its own."""
+    import torch
+
+    from g2a.cli import build_parser
+    from g2a.commands import _runtime
+
+    before = torch.get_num_threads()
+    try:
+        assert _runtime(build_parser().parse_args(argv), {"device": "cpu"}).type == "cpu"
+        assert torch.get_num_threads() == threads
+    finally:
+        torch.set_num_threads(before)

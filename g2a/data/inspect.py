@@ -18,9 +18,9 @@ from PIL import Image, ImageDraw, ImageFont
 from g2a.data.images import image_size, load_image, load_label
 from g2a.data.layouts import FrameRef, check_root, listed_csv, read_frame_list
 from g2a.data.palette import IGNORE_COLOUR, colorize
+from g2a.data.shares import pixel_shares
 from g2a.data.spec import DatasetSpec, FrameList, HeightSpec
 from g2a.io import atomic_path, sha256_file
-from g2a.data.shares import pixel_shares
 
 PAD = 4
 SWATCH = 12

@@ -33,6 +33,7 @@ set-threads:                         # --cpus-per-task of each job (a rule's own
   pseudolabel_by_ground_only: 4
   eval_*: 4
   eval_baseline: 4
+  paper_qualitative: 4               # predicts with four methods' models (its rule's own: threads.eval)
 set-resources:
   # training: one GPU each (plugin: `gpu` -> sbatch --gpus), host memory for the frame stores and loaders.
   # The rules are per stage (train_<i>, pseudolabel_<i>, eval_<i>, as many as the config has heights):
