@@ -9,7 +9,6 @@ import pytest
 from fixtures import write_png
 from PIL import Image
 
-from g2a.data.images import load_image, load_label
 from g2a.data.layouts import read_frame_list
 from g2a.data.prepare import prepare_list
 from g2a.data.spec import DatasetSpec
@@ -37,8 +36,10 @@ def test_airsim_list(airsim_spec: DatasetSpec, airsim_root: Path, tmp_path: Path
     assert store.labels is not None and store.labels.shape == (4, 12, 20)
     refs = read_frame_list(airsim_spec, fl)
     assert store.frames == [ref.listed for ref in refs]
-    assert np.array_equal(store.images[1], load_image(refs[1].image, (12, 20)))
-    assert np.array_equal(store.labels[1], load_label(refs[1].label, (12, 20), 9, 9))
+    # the stored 40x24 frame, resized here by PIL itself: bilinear for the image, nearest for the label
+    with Image.open(refs[1].image) as image, Image.open(refs[1].label) as label:
+        assert np.array_equal(store.images[1], np.asarray(image.convert("RGB").resize((20, 12), Image.BILINEAR)))
+        assert np.array_equal(store.labels[1], np.asarray(label.resize((20, 12), Image.NEAREST)))
     attrs = store.attrs
     assert attrs["dataset"] == "fixture" and attrs["list"] == "car00" and attrs["source_csv"] == "car00.csv"
     assert attrs["source_root"] == str(airsim_root) and attrs["resolution"] == (12, 20)
@@ -114,20 +115,25 @@ def test_size_mismatch(airsim_spec: DatasetSpec, airsim_root: Path, tmp_path: Pa
     assert text.startswith(f"{label}: label is 41x24 px but its image") and "(row 1 of uav03.csv)" in text
 
 
+@pytest.mark.parametrize("step", [2, 4])
 def test_a_label_map_of_the_images_proportions_at_another_size_is_resized(airsim_spec: DatasetSpec,
                                                                          airsim_root: Path, tmp_path: Path,
-                                                                         caplog: pytest.LogCaptureFixture) -> None:
-    """A 20x12 label map of a 40x24 image (as AirSim-Drone's labels may be stored at the training size): nearest-
-    resized like any other, and counted in prepare's log; other proportions stay an error (test_size_mismatch)."""
+                                                                         caplog: pytest.LogCaptureFixture,
+                                                                         step: int) -> None:
+    """A 20x12 (or 10x6) label map of a 40x24 image (as AirSim-Drone's labels may be stored at the training size):
+    nearest-resized to the 20x12 resolution like any other, and counted in prepare's log; other proportions stay
+    an error (test_size_mismatch)."""
     label = airsim_root / "uav03/semantic/000000.png"
     full = np.asarray(Image.open(label))
-    half = full[::2, ::2].copy()  # 12 x 20: the resolution's size, the image's proportions
-    write_png(label, half)
+    small = full[::step, ::step].copy()  # the image's proportions, at the resolution (step 2) or half of it (4)
+    write_png(label, small)
     store = read_frame_store(prepare_list(airsim_spec, airsim_spec.frame_list("uav03"), tmp_path / "uav03.h5",
                                           progress=False))
-    np.testing.assert_array_equal(store.labels[0], half)  # already at the resolution: kept as stored
-    assert "fixture/uav03: 1 of 4 label maps are stored at another size than their images (1 at 20x12 for 40x24" \
-        in caplog.text
+    twice = step // 2  # how many times each stored pixel is repeated, per axis, at the resolution
+    np.testing.assert_array_equal(store.labels[0], np.repeat(np.repeat(small, twice, 0), twice, 1))
+    stored = f"{small.shape[1]}x{small.shape[0]}"
+    assert f"fixture/uav03: 1 of 4 label maps are stored at another size than their images (1 at {stored} for " \
+           "40x24" in caplog.text
 
 
 def test_frames_of_another_aspect_ratio_are_named_when_stretched(airsim_spec: DatasetSpec, airsim_root: Path,

@@ -674,6 +674,7 @@ def start(workdir: Path) -> subprocess.Popen:
 @pytest.mark.slow
 def test_kill_campaign_loses_and_corrupts_nothing(reference_run: Path, tmp_path: Path) -> None:
     seed, kills = int(os.environ.get("G2A_FAULT_SEED", "6")), int(os.environ.get("G2A_FAULT_KILLS", "10"))
+    assert kills >= 3, "G2A_FAULT_KILLS below 3 cannot kill each kind of victim (train, pseudolabel, workflow)"
     rng = random.Random(seed)
     victims = ["train", "pseudolabel", "workflow"] * (kills // 3 + 1)
     rng.shuffle(victims)  # every kind of victim, in a seeded order; each at a seeded moment
@@ -720,6 +721,7 @@ def test_kill_campaign_loses_and_corrupts_nothing(reference_run: Path, tmp_path:
         if locked:
             snakemake(workdir, "--unlock")
         snakemake(workdir, CHAIN_TARGET)  # the profile sets --rerun-incomplete
+        time.sleep(0.5)  # the watcher's next samples see the last outputs written
     finally:
         watcher_ran = watcher.is_alive()  # a watcher thread that died would see no half-written file
         watcher.stop.set()
@@ -732,9 +734,8 @@ def test_kill_campaign_loses_and_corrupts_nothing(reference_run: Path, tmp_path:
     COUNTS["outputs lost"] += len(lost)
     assert not lost, lost
     assert not watcher.partial and watcher_ran
-    assert COUNTS["final-name files sampled"] >= len(FINAL), "the watcher sampled the final outputs' versions"
-    assert COUNTS["kill points survived"] == kills
-    assert {what.split()[0] for what in log} == {"train", "pseudolabel", "workflow"} or kills < 3
+    assert set(watcher.seen) == set(FINAL), f"the watcher never sampled {sorted(set(FINAL) - set(watcher.seen))}"
+    assert {what.split()[0] for what in log} == {"train", "pseudolabel", "workflow"}
     assert not list((workdir / "results/synth/.state").rglob("*.state")), "no training state is left over"
 
 
@@ -783,6 +784,6 @@ def test_a_config_that_is_not_yaml_or_not_a_mapping_is_one_line_with_where_and_t
     listed = tmp_path / "list.yaml"
     listed.write_text("- a\n- b\n")
     status, err = run_cli(capsys, "synth", "--config", str(listed))
-    assert status == 2 and "must be a mapping" in err and "Fix:" in err
+    assert status == 2 and f"{listed}: the config must be a mapping" in err and "Fix:" in err
     status, err = run_cli(capsys, "provenance", str(tmp_path))
-    assert status == 2 and f"{tmp_path}: is a directory" in err
+    assert status == 2 and f"{tmp_path}: is a directory" in err and "Fix:" in err

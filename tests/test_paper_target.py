@@ -10,7 +10,6 @@ import math
 from pathlib import Path
 
 import pytest
-import yaml
 from PIL import Image
 from workflow_helpers import copy_run, snakemake, write_config
 
@@ -48,11 +47,11 @@ def test_every_seed_gets_its_own_ground_only_chain_and_baselines(tmp_path: Path)
         "N1.pt", "N4.pt", "eval_N1.csv", "eval_N4.csv", "eval_pseudo_labeling.csv", "eval_classmix.csv",
         "eval_oracle.csv")} | {"results/synth/variants/ema_teacher/seeds/1/eval_N4.csv"}
     assert seed_1 <= outputs, sorted(seed_1 - outputs)
+    assert any("ablations/" in path for path in outputs), "the paper target plans its ablations"
     assert not any("ablations/" in path and "/seeds/1/" in path for path in outputs), "ablations: train.seed"
 
 
 def test_every_table_and_figure_is_made(paper: Path) -> None:
-    config = yaml.safe_load((REPO / "config" / "test.yaml").read_text())
     index = (paper / PAPER / "index.md").read_text()
     for name in ("main_table", "generalisation", "adaptability", "progression", "ablations", "per_class", "claims",
                  "pseudolabel_quality"):
@@ -65,7 +64,6 @@ def test_every_table_and_figure_is_made(paper: Path) -> None:
         kind = json.loads(record["config_json"])["kind"]
         assert kind == ("main" if name == "miou_vs_height" else name) and json.loads(record["inputs_json"])
         assert f"]({name}.png)" in index
-    assert config["paper"]["seeds"] == [0]
 
 
 def test_main_table_has_a_row_per_method(paper: Path) -> None:

@@ -19,7 +19,8 @@ pytestmark = pytest.mark.slow
 
 
 def planned_jobs(workdir: Path, *targets: str) -> dict[str, int]:
-    """The jobs a dry run would execute: rule name -> count (from its 'Job stats' table)."""
+    """The jobs a dry run would execute: rule name -> count (from its 'Job stats' table); {} only where the dry
+    run says there is nothing to be done (a table this cannot read is an error, not an empty plan)."""
     out = snakemake(workdir, "-n", *targets).stdout
     jobs, in_table = {}, False
     for line in out.splitlines():
@@ -30,6 +31,7 @@ def planned_jobs(workdir: Path, *targets: str) -> dict[str, int]:
             break
         elif in_table and len(words) == 2 and words[1].isdigit():
             jobs[words[0]] = int(words[1])
+    assert jobs or "Nothing to be done" in out, out[-3000:]
     return jobs
 
 
@@ -42,6 +44,10 @@ def finished_run(tiny_chain: Path) -> Path:
 def test_chain_runs_from_nothing_and_records_provenance(finished_run: Path, tmp_path: Path) -> None:
     lines = (finished_run / TARGET).read_text().splitlines()
     assert lines[0].startswith("# g2a provenance:")
+    record = json.loads(lines[0].split(":", 1)[1])
+    assert record["g2a_kind"] == "eval" and record["g2a_version"] and record["code_sha256"]
+    assert "results/synth/ours/N4.pt" in json.loads(record["inputs_json"])  # the checkpoint it scores
+    assert json.loads(record["config_json"]) and record["config_sha256"]
     sequences = [line.split(",")[1] for line in lines[2:]]
     assert sequences == ["uav02", "uav03", "uav04", "uav_test2"]
     for i in range(1, 5):
@@ -74,7 +80,9 @@ def test_changing_stage_k_reruns_exactly_its_descendants(finished_run: Path, tmp
     write_config(workdir, stages={"3": {"iterations": 5}})
     assert planned_jobs(workdir, TARGET) == {"train_3": 1, "pseudolabel_4": 1, "train_4": 1, "eval_4": 1}
 
-    untouched = [*sorted((workdir / "results/synth/frames").glob("*.h5")),
+    stores = sorted((workdir / "results/synth/frames").glob("*.h5"))
+    assert len(stores) == 5  # car00, uav02..uav04 and the test sequence: none may be remade
+    untouched = [*stores,
                  *(workdir / f"results/synth/ours/N{i}.pt" for i in (1, 2)),
                  *(workdir / f"results/synth/ours/shards/{name}.h5" for name in ("X2_by_N1", "X2_by_N2", "X3_by_N2"))]
     before = {path: (path.read_bytes(), path.stat().st_mtime_ns) for path in untouched}
