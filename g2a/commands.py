@@ -113,7 +113,7 @@ def _add_runtime(parser: argparse.ArgumentParser, kind: str) -> None:
     """--threads (default: the schema's threads.<kind>, as the workflow's rule of that kind), --device and
     --no-progress."""
     parser.add_argument("--threads", type=int, help=f"torch CPU threads (= the job's cores; under torchrun shared by "
-                                                    f"the processes; default: threads.{kind}'s default, 2)")
+                                                    f"the processes; default: the schema's threads.{kind})")
     parser.set_defaults(threads_kind=kind)
     parser.add_argument("--device", help="auto, cpu, cuda or cuda:N (default: the config's device)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -117,7 +117,7 @@ def register_paper(sub: argparse._SubParsersAction, add_config: AddConfig) -> No
     p.add_argument("--frames", type=int, default=1, help="qualitative: frames per store (default: %(default)s)")
     p.add_argument("--section", action="append", default=[], metavar="TITLE=FILE",
                    help="index: a Markdown table or PNG of the index, in order")
-    p.add_argument("--threads", type=int, help="qualitative: torch CPU threads (default: threads.eval's default, 2)")
+    p.add_argument("--threads", type=int, help="qualitative: torch CPU threads (default: the schema's threads.eval)")
     p.add_argument("--device", help="qualitative: auto, cpu, cuda or cuda:N (default: the config's device)")
     p.add_argument("--csv", help="table to write")
     p.add_argument("--markdown", help="Markdown table to write")
