@@ -51,25 +51,30 @@ def code_version() -> str:
     return f"{__version__}+{commit}" if commit else __version__
 
 
-# sources whose change reruns a rule kind (README, "What triggers a rerun")
+# sources whose change reruns a rule kind (README, "What triggers a rerun"): what its command runs, its command
+# module (g2a/commands/<command>.py, which resolves the job's options) included
+_RUNTIME = ["commands/runtime.py", "device.py"]  # a network's threads, device and precision
 RULE_SOURCES = {
-    "synth": ["synth", "data/spec.py", "data/shares.py", "io.py"],  # spec.py: the sequences and lists it renders
+    # spec.py: the sequences and lists it renders; shares.py: the class shares its manifest gives
+    "synth": ["synth", "data/spec.py", "data/shares.py", "commands/synth.py", "commands/common.py"],
     # what `g2a prepare` runs (data/prepare.py's imports), not the montage or palette helpers beside it
-    "prepare": ["data/prepare.py", "data/images.py", "data/layouts.py", "data/spec.py", "data/store.py", "io.py"],
+    "prepare": ["data/prepare.py", "data/images.py", "data/layouts.py", "data/spec.py", "data/store.py", "io.py",
+                "commands/prepare.py", "commands/common.py"],
     "inspect": ["data/inspect.py", "data/images.py", "data/layouts.py", "data/spec.py", "data/palette.py",
-                "data/shares.py", "io.py"],
+                "data/shares.py", "commands/inspect.py", "commands/common.py"],
     # train/settings.py: the network a checkpoint is rebuilt as (model_settings)
     "pseudolabel": ["pseudolabel.py", "inference.py", "models", "augment.py", "data/shard.py", "data/store.py",
-                    "device.py", "train/settings.py"],
+                    "train/settings.py", "commands/pseudolabel.py", *_RUNTIME],
     "train": ["train", "models", "mixview.py", "losses.py", "augment.py", "data/shard.py", "data/store.py",
-              "device.py", "distributed.py"],
-    "eval": ["evaluate.py", "metrics.py", "inference.py", "models", "augment.py", "data/store.py", "device.py",
-             "train/settings.py"],
-    "shard_quality": ["evaluate.py", "metrics.py", "data/shard.py", "data/store.py"],
+              "distributed.py", "commands/train.py", *_RUNTIME],
+    "eval": ["evaluate.py", "metrics.py", "inference.py", "models", "augment.py", "data/store.py",
+             "train/settings.py", "commands/eval.py", *_RUNTIME],
+    "shard_quality": ["evaluate.py", "metrics.py", "data/shard.py", "data/store.py", "report.py",
+                      "commands/eval_shards.py", "commands/common.py"],
     # the paper's tables and figures, and the report's: what reads eval CSVs and draws (the qualitative figure
     # also predicts, so its rule hashes "eval" too)
-    "tables": ["paper.py", "claims.py", "figures.py", "report.py", "paper_commands.py", "metrics.py",
-               "data/palette.py"],
+    "tables": ["paper.py", "claims.py", "figures.py", "report.py", "metrics.py", "data/palette.py",
+               "commands/paper.py", "commands/plot.py"],
 }
 
 

@@ -11,6 +11,7 @@ import pytest
 from fixtures import fixture_config
 
 from g2a.cli import main
+from g2a.commands.paper import run_paper
 from g2a.config import dataset_spec, validate
 from g2a.errors import ConfigError, DataError
 from g2a.paper import (
@@ -24,7 +25,6 @@ from g2a.paper import (
     progression_table,
     sample_std,
 )
-from g2a.paper_commands import run_paper
 from g2a.provenance import provenance_attrs
 from g2a.report import markdown_table, write_table
 from g2a.workflow import Baselines, Chain, PaperPlan

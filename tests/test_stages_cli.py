@@ -427,11 +427,11 @@ def test_a_stage_command_without_threads_takes_its_rule_kinds_default(argv: list
     import torch
 
     from g2a.cli import build_parser
-    from g2a.commands import _runtime
+    from g2a.commands.runtime import runtime
 
     before = torch.get_num_threads()
     try:
-        assert _runtime(build_parser().parse_args(argv), {"device": "cpu"}).type == "cpu"
+        assert runtime(build_parser().parse_args(argv), {"device": "cpu"}).type == "cpu"
         assert torch.get_num_threads() == threads
     finally:
         torch.set_num_threads(before)

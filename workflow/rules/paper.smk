@@ -232,7 +232,6 @@ rule paper_pseudolabel_quality:
         config=CONFIG_FILE,
         shards=lambda wc, input: " ".join(f"--shard {shard}" for shard in input.shards),
         code=source_hash("shard_quality"),
-        tables=source_hash("tables"),
     log:
         "results/{dataset}/logs/paper/pseudolabel_quality.log",
     benchmark:

@@ -6,12 +6,14 @@ from __future__ import annotations
 import argparse
 import json
 import os
-from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from g2a.errors import ConfigError, G2AError
 
-AddConfig = Callable[[argparse.ArgumentParser], None]
+if TYPE_CHECKING:
+    from g2a.commands.common import AddConfig
+
 KINDS = ("main", "generalisation", "adaptability", "progression", "ablations", "per-class", "claims", "qualitative",
          "index")
 
