@@ -166,7 +166,8 @@ def check_train_sections(config: dict[str, Any], source: str | Path = "config") 
 
 def fixed_settings(config: dict[str, Any]) -> list[tuple[str, str]]:
     """(key, why) of every setting the config gives where the method fixes it, so it would do nothing (or, for a
-    baseline's warm start, fail in its job): N_1's loss and start, a baseline's loss and start."""
+    baseline's warm start, fail in its job): N_1's loss and start, a baseline's loss and start, and a seed
+    anywhere but in `train:`."""
     fixed = [(f"stages.1.{key}", f"N_1 (Ground-only) trains {what}")
              for key, what in (("unlabelled_loss", "supervised, on height 1's labels alone"), ("init", "from scratch"))
              if key in ((config.get("stages") or {}).get("1") or {})]
@@ -179,6 +180,13 @@ def fixed_settings(config: dict[str, Any]) -> list[tuple[str, str]]:
             fixed.append((f"baselines.{section}.unlabelled_loss", "each baseline's method fixes its loss"))
         if given.get("init", "scratch") != "scratch":
             fixed.append((f"baselines.{section}.init", "the baselines train from scratch, as in the paper"))
+    seeded = [f"stages.{i}" for i, entry in (config.get("stages") or {}).items() if "seed" in (entry or {})]
+    seeded += [f"baselines.{section}" for section, entry in baselines.items() if "seed" in (entry or {})]
+    seeded += [f"{group}.{name}.train" for group in ("variants", "ablations")
+               for name, entry in (config.get(group) or {}).items() if "seed" in ((entry or {}).get("train") or {})]
+    fixed += [(f"{key}.seed", "the seed is train.seed alone (paper.seeds and paper.ablation_seeds give the other "
+                              "seeds' copies), so a section's own would apply to the main seed's copy only")
+              for key in seeded]
     return fixed
 
 
@@ -257,6 +265,7 @@ def dataset_spec(config: dict[str, Any], name: str, base_dir: str | Path = ".") 
     if name not in datasets:
         raise ConfigError(
             f"no data set {name!r} in the config (known: {', '.join(sorted(datasets))})",
-            fix="add it under `datasets:` or pick a known one",
+            fix="add it under `datasets:`, give the config file that has it (`g2a ... --config mine.yaml`), or "
+                "pick a known one",
         )
     return dataset_from_config(name, datasets[name], base_dir=base_dir)

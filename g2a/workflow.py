@@ -22,8 +22,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from g2a.data.layouts import csv_path, missing_list_error
-from g2a.data.spec import DatasetSpec, HeightSpec
+from g2a.data.layouts import csv_path, missing_list_error, read_frame_list
+from g2a.data.spec import DatasetSpec, FrameList, HeightSpec
 from g2a.errors import ConfigError, DataError
 
 MAIN_CHAIN = "ours"
@@ -266,14 +266,32 @@ def freeze_config(config: dict[str, Any], path: Path) -> tuple[Path, Path]:
 def prepare_params(spec: DatasetSpec, list_name: str) -> dict[str, Any]:
     """What the frame store of one frame list is made from, as the `prepare` job's param: a palette colour,
     `synth.workers` or another height's list reruns no `prepare` job (the synthetic data's own options rerun
-    `synth`, whose manifest is `prepare`'s input)."""
+    `synth`, whose manifest is `prepare`'s input). For data of your own, the files the list names stand in for
+    the root (`listed_files_stamp`): an image or label edited in place re-prepares its store, a data set moved
+    with its files' times kept does not."""
     lists = {frame_list.name: frame_list for frame_list in spec.frame_lists()}
     if list_name not in lists:
         raise ConfigError(f"data set {spec.name!r} has no frame list {list_name!r}",
                           fix=f"use one of {', '.join(lists)}")
-    return {"layout": spec.layout, "root": str(spec.root), "classes": list(spec.classes),
-            "ignore_index": spec.ignore_index, "resolution": list(spec.resolution),
-            "list": dataclasses.asdict(lists[list_name])}
+    made_from = {"root": str(spec.root)} if "synth" in spec.extra else {
+        "files": listed_files_stamp(spec, lists[list_name])}
+    return {"layout": spec.layout, **made_from, "classes": list(spec.classes), "ignore_index": spec.ignore_index,
+            "resolution": list(spec.resolution), "list": dataclasses.asdict(lists[list_name])}
+
+
+def listed_files_stamp(spec: DatasetSpec, frame_list: FrameList) -> str:
+    """A hash of (path under the root, size, modification time) of a list's CSV and of every image and label it
+    names, as `g2a prepare` resolves them: any of them edited, replaced or another file found instead changes
+    it. A bad row or a missing file is its DataError, raised while the workflow is planned (nothing is rerun,
+    so no finished store is deleted)."""
+    files = [csv_path(spec, frame_list)]
+    files += [path for ref in read_frame_list(spec, frame_list) for path in (ref.image, ref.label) if path]
+    digest = hashlib.sha256()
+    for path in files:
+        status = path.stat()
+        shown = path.relative_to(spec.root) if path.is_relative_to(spec.root) else path
+        digest.update(f"{shown}\0{status.st_size}\0{status.st_mtime_ns}\n".encode())
+    return digest.hexdigest()[:16]
 
 
 def frame_list_csvs(spec: DatasetSpec, list_name: str | None = None) -> list[Path]:

@@ -88,6 +88,20 @@ def test_base_folder_is_tried_after_the_root(airsim_spec: DatasetSpec, airsim_ro
     assert ref.image == airsim_root / "test/images/000001.png"
 
 
+def test_a_row_naming_a_file_under_the_root_and_under_the_base_is_refused(airsim_spec: DatasetSpec,
+                                                                          airsim_root: Path) -> None:
+    """Frame names repeat across sequences: a row that names root/images/x.png and test/images/x.png alike is
+    not silently the root's."""
+    (airsim_root / "images").mkdir()
+    shutil.copy(airsim_root / "test/images/000001.png", airsim_root / "images/000001.png")
+    write_csv(airsim_root / "lists/extra.csv", [("images/000001.png", "semantic/000001.png")])
+    fl = FrameList(name="extra", csv="lists/extra.csv", labelled=True, base="test")
+    with pytest.raises(DataError, match=r"row 1: image file 'images/000001.png' is found under more than one "
+                                        r"folder: .*images/000001.png, .*test/images/000001.png") as info:
+        read_frame_list(airsim_spec, fl)
+    assert info.value.path == airsim_root / "lists/extra.csv" and "base: folder" in info.value.fix
+
+
 def test_airs_lists(airs_spec: DatasetSpec, airs_root: Path) -> None:
     ground = read_frame_list(airs_spec, airs_spec.ground.train)
     assert airs_spec.ground.train.csv == "uav01_labeled.csv" and len(ground) == 3

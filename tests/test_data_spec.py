@@ -29,6 +29,26 @@ def test_duplicate_heights_are_rejected(tmp_path: Path) -> None:
     assert str(info.value) == expected
 
 
+def test_a_frame_list_of_two_heights_or_of_a_height_and_the_test_is_rejected(tmp_path: Path) -> None:
+    config = _entry(tmp_path, [(1, "car00"), (2, "uav02"), (3, "uav03")])
+    config["datasets"]["fixture"]["heights"][2]["train"] = "uav02.csv"
+    with pytest.raises(ConfigError, match=r"give the frame list 'uav02' to 2 m and 3 m.*a list of its own frames"):
+        dataset_spec(config, "fixture")
+    config = _entry(tmp_path, [(1, "car00"), (2, "uav02"), (3, "uav03")])
+    config["datasets"]["fixture"]["test"] = {"csv": "uav03.csv"}
+    with pytest.raises(ConfigError, match=r"test is the frame list 'uav03', as the 3 m height's"):
+        dataset_spec(config, "fixture")
+
+
+def test_a_list_path_is_kept_as_written_and_a_sequence_name_gets_csv(tmp_path: Path) -> None:
+    config = _entry(tmp_path, [(1, "car00"), (2, "uav02"), (3, "uav03")])
+    config["datasets"]["fixture"]["heights"][1]["train"] = "lists/H02.CSV"
+    config["datasets"]["fixture"]["heights"][2]["train"] = "lists/uav03"
+    spec = dataset_spec(config, "fixture")
+    assert [h.train.csv for h in spec.flight] == ["lists/H02.CSV", "lists/uav03.csv"]
+    assert [h.train.name for h in spec.flight] == ["H02", "uav03"]
+
+
 def test_out_of_order_heights_are_rejected(tmp_path: Path) -> None:
     config = _entry(tmp_path, [(1, "car00"), (3, "uav03"), (2, "uav02")])
     pattern = r"heights are out of order \(1, 3, 2\).*from the ground view upwards"

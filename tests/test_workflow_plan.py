@@ -172,14 +172,20 @@ def test_pseudolabel_jobs_pass_every_option_so_a_chains_override_wins() -> None:
         "--confidence 0.9 --scales 1.0 1.25 --hflip")
 
 
-# what every command imports and no computed value depends on: errors, and how outputs are written and recorded
-GLUE = {"errors.py", "provenance.py", "io.py", "trace.py"}
+# what every command imports and no computed value depends on: errors, and how outputs are written and recorded;
+# and the planning a job's params hold (the config as loaded, the settings and options each rule passes)
+GLUE = {"errors.py", "provenance.py", "io.py", "trace.py", "config.py", "workflow.py"}
 # each kind's command module, whose g2a imports (transitively) its RULE_SOURCES must hold, but for what the
 # module holds for another kind (evaluate.py scores label shards too); shard_quality's and the tables' modules
 # serve several kinds, so their lists are checked by the edits below
-ENTRY_MODULES = {"synth": ("synth/__init__.py", set()), "prepare": ("data/prepare.py", set()),
-                 "inspect": ("data/inspect.py", set()), "pseudolabel": ("pseudolabel.py", set()),
-                 "train": ("train/stage.py", set()), "eval": ("evaluate.py", {"data/shard.py"})}
+ENTRY_MODULES = {"synth": ("commands/synth.py", set()), "prepare": ("commands/prepare.py", set()),
+                 "inspect": ("commands/inspect.py", set()), "pseudolabel": ("commands/pseudolabel.py", set()),
+                 "train": ("commands/train.py", set()), "eval": ("commands/eval.py", {"data/shard.py"})}
+
+
+def _run_time_code(path: Path) -> str:
+    """A module's text less its `if TYPE_CHECKING:` blocks (imports for annotations run nothing)."""
+    return re.sub(r"^if TYPE_CHECKING:\n(?:(?:[ \t]+.*)?\n)*", "", path.read_text(), flags=re.M)
 
 
 def imported_sources(package: Path, module: str) -> set[str]:
@@ -190,7 +196,7 @@ def imported_sources(package: Path, module: str) -> set[str]:
         if current in found or current in GLUE:
             continue
         found.add(current)
-        for name in re.findall(r"^\s*from (g2a(?:\.\w+)+) import", (package / current).read_text(), re.M):
+        for name in re.findall(r"^\s*from (g2a(?:\.\w+)+) import", _run_time_code(package / current), re.M):
             path = name.removeprefix("g2a.").replace(".", "/")
             todo.append(f"{path}/__init__.py" if (package / path).is_dir() else f"{path}.py")
     return found
@@ -221,7 +227,10 @@ def test_each_rule_kind_hashes_the_sources_it_runs(tmp_path: Path, monkeypatch: 
     for edited, changed in (("claims.py", {"tables"}), ("train/schedule.py", {"train"}),
                             ("data/store.py", {"prepare", "pseudolabel", "train", "eval", "shard_quality"}),
                             ("data/inspect.py", {"inspect"}), ("data/images.py", {"prepare", "inspect"}),
-                            ("train/settings.py", {"pseudolabel", "train", "eval"})):
+                            ("train/settings.py", {"pseudolabel", "train", "eval"}),
+                            ("commands/train.py", {"train"}), ("commands/runtime.py", {"pseudolabel", "train", "eval"}),
+                            ("commands/common.py", {"synth", "prepare", "inspect", "shard_quality"}),
+                            ("io.py", {"prepare"}), ("commands/tools.py", set())):
         with open(copy / edited, "a") as handle:
             handle.write("\n# edited\n")
         after = {kind: provenance.source_hash(kind) for kind in provenance.RULE_SOURCES}
@@ -259,7 +268,7 @@ def test_outputs_record_the_sources_as_the_command_started(tmp_path: Path, monke
 # the sources each g2a command's outputs depend on (g2a.provenance.RULE_SOURCES kinds), by the command's words
 COMMAND_SOURCES = [("g2a synth", {"synth"}), ("g2a prepare", {"prepare"}), ("g2a inspect", {"inspect"}),
                    ("g2a pseudolabel", {"pseudolabel"}), ("{params.launcher} train", {"train"}),
-                   ("g2a eval-shards", {"shard_quality", "tables"}), ("g2a eval ", {"eval"}),
+                   ("g2a eval-shards", {"shard_quality"}), ("g2a eval ", {"eval"}),
                    ("g2a paper qualitative", {"eval", "tables"}), ("g2a paper ", {"tables"}), ("g2a plot", {"tables"})]
 
 
@@ -319,21 +328,43 @@ def test_every_rule_that_runs_a_model_takes_a_model_job_which_the_local_profile_
 
 
 def test_a_frame_stores_param_holds_only_what_the_store_is_made_from(tmp_path: Path) -> None:
-    """A palette colour or another height's list reruns no prepare job; the resolution does (synth.workers,
-    which reruns no synth job either, in the synthetic data's param test below)."""
+    """A palette colour or another height's list reruns no prepare job; the resolution does, and so does a file
+    the list names edited in place, but not the data set moved with its files' times kept (synth.workers, which
+    reruns no synth job either, in the synthetic data's param test below)."""
+    import os
+    import shutil
+
+    from fixtures import make_airsim_fixture
+
     from g2a.workflow import prepare_params
 
-    config = fixture_config(tmp_path, "airsim", heights=(1, 2, 3, 4))
+    make_airsim_fixture(tmp_path / "data", heights=(1, 2, 3, 4), frames=2, size=(12, 20))
+    config = fixture_config(tmp_path / "data", "airsim", heights=(1, 2, 3, 4))
     entry = config["datasets"]["fixture"]
     before = prepare_params(dataset_spec(config, "fixture"), "uav02")
     assert before["list"]["name"] == "uav02" and before["resolution"] == list(entry["resolution"])
+    assert "root" not in before and before["files"]
     recoloured = {**entry, "palette": [[c, c, c] for c in range(len(entry["classes"]))],
                   "heights": entry["heights"][:3]}
     assert prepare_params(dataset_spec({"datasets": {"fixture": recoloured}}, "fixture"), "uav02") == before
     resized = {**entry, "resolution": [16, 24]}
     assert prepare_params(dataset_spec({"datasets": {"fixture": resized}}, "fixture"), "uav02") != before
+    moved = {**entry, "root": str(shutil.copytree(tmp_path / "data", tmp_path / "moved"))}  # copy2: times kept
+    assert prepare_params(dataset_spec({"datasets": {"fixture": moved}}, "fixture"), "uav02") == before
+    label = tmp_path / "data/uav02/semantic/000001.png"
+    os.utime(label, ns=(label.stat().st_atime_ns, label.stat().st_mtime_ns + 1))  # rewritten in place
+    edited = prepare_params(dataset_spec(config, "fixture"), "uav02")
+    assert edited["files"] != before["files"] and {**edited, "files": before["files"]} == before
+    (tmp_path / "data/uav03/images/000000.png").unlink()
+    with pytest.raises(DataError, match=r"row 1: image file 'uav03/images/000000.png' not found"):
+        prepare_params(dataset_spec(config, "fixture"), "uav03")
     with pytest.raises(ConfigError, match="no frame list 'uav09'"):
         prepare_params(dataset_spec(config, "fixture"), "uav09")
+    from g2a.config import load_config
+
+    repo_config = load_config(Path(__file__).resolve().parents[1] / "config/config.yaml")
+    generated = prepare_params(dataset_spec(repo_config, "synth"), "uav02")
+    assert generated["root"].endswith("data/synth") and "files" not in generated  # rerun with synth.json
 
 
 def test_the_synthetic_datas_param_holds_its_options_and_every_sequence_it_renders(tmp_path: Path) -> None:

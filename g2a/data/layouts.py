@@ -166,18 +166,23 @@ def _separator_hint(cell: str) -> str:
 
 
 def _resolve(listed: str, bases: list[Path], csv_file: Path, number: int, kind: str) -> Path:
-    """The existing file a listed path names, trying each base folder in turn (a path written with
-    backslashes, as on Windows, with slashes too; one with a leading slash also under the bases, as the public
-    code joins them as text)."""
+    """The existing file a listed path names under the base folders (a path written with backslashes, as on
+    Windows, with slashes too; one with a leading slash also under the bases, as the public code joins them as
+    text); a relative one that names a file under two of them is an error, not the first one's."""
     form = listed.replace("\\", "/")  # the slash form (the same where the row has no backslash)
     absolute = Path(form).is_absolute()
     candidates = [Path(listed)] if Path(listed).is_absolute() else [base / listed for base in bases]
     if form != listed or absolute:
         candidates += [Path(form)] if absolute and form != listed else []
         candidates += [base / form.lstrip("/") for base in bases]
-    for candidate in dict.fromkeys(candidates):
-        if candidate.is_file():
-            return candidate
+    found = [candidate for candidate in dict.fromkeys(candidates) if candidate.is_file()]
+    if len({candidate.resolve() for candidate in found}) > 1 and not absolute:  # which one did the row mean?
+        raise DataError(f"row {number}: {kind} file {listed!r} is found under more than one folder: "
+                        f"{', '.join(map(str, found))}", path=csv_file,
+                        fix="write the row so that it names one file (relative to the data set root, or to the "
+                            "list's base: folder where the root holds no file of that path)")
+    if found:
+        return found[0]
     # the folder to name: of the path as written (an absolute one's own), not of a form tried for it
     missing_dir = _missing_folder([Path(form)] if absolute else [base / form for base in bases])
     detail = f"; folder {missing_dir} does not exist" if missing_dir is not None else ""

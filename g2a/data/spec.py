@@ -100,7 +100,8 @@ class DatasetSpec:
 
 
 def _list(name_or_csv: str, labelled: bool, base: str = "") -> FrameList:
-    csv = name_or_csv if name_or_csv.endswith(".csv") else f"{name_or_csv}.csv"
+    """A list named by its sequence (`<name>.csv`) or by its CSV path, kept as written where it has a suffix."""
+    csv = name_or_csv if Path(name_or_csv).suffix else f"{name_or_csv}.csv"
     return FrameList(name=Path(csv).stem, csv=csv, labelled=labelled, base=base)
 
 
@@ -177,6 +178,9 @@ def dataset_from_config(name: str, entry: dict[str, Any], base_dir: str | Path =
         if not test.labelled:
             raise ConfigError(f"{where}.test is a list without labels: nothing to score against",
                               fix="point test at a labelled list, or set test: null")
+        if at := [f"{h.height:g} m" for h in heights if test.name in {fl.name for fl in (h.train, h.eval) if fl}]:
+            raise ConfigError(f"{where}.test is the frame list {test.name!r}, as the {at[0]} height's: the test "
+                              "sequence is frames no model trained on", fix="point test at a list of its own")
         if test.name in {h.sequence for h in heights}:
             raise ConfigError(f"{where}.test is named {test.name!r}, as a height's sequence is: both would be one "
                               "column of the evaluation tables", fix="give the test list a name of its own (name:)")
@@ -210,6 +214,14 @@ def _check_heights(heights: list[HeightSpec], where: str) -> None:
             f"{where}.heights are out of order ({', '.join(f'{v:g}' for v in values)})",
             fix="list heights from the ground view upwards",
         )
+    owners: dict[str, float] = {}
+    for h in heights:  # one height's train and eval lists may be one (AirSim-Drone labels every frame)
+        for name in {fl.name for fl in (h.train, h.eval) if fl is not None}:
+            if name in owners:
+                raise ConfigError(
+                    f"{where}.heights give the frame list {name!r} to {owners[name]:g} m and {h.height:g} m: a list's "
+                    "frames are one height's view", fix="give each height a list of its own frames")
+            owners[name] = h.height
     sequences = [h.sequence for h in heights]
     if shared := sorted({s for s in sequences if sequences.count(s) > 1}):
         at = ", ".join(f"{h.height:g} m" for h in heights if h.sequence == shared[0])

@@ -128,6 +128,15 @@ def check_raw_data(wildcards):
         raise ValueError(str(error)) from None
 
 
+def frame_store_params(wildcards):
+    """What a `prepare` job's frame store is made from (g2a.workflow.prepare_params); a bad row or a missing file
+    of your own data stops the planning here, naming it, before any finished store could be deleted."""
+    try:
+        return prepare_params(dataset_spec(config, wildcards.dataset), wildcards.frame_list)
+    except G2AError as error:
+        raise ValueError(str(error)) from None
+
+
 def weights_file(wildcards):
     """model.weights_file, an input of every training job (a new file at the same path retrains)."""
     path = (config.get("model") or {}).get("weights_file")

@@ -31,7 +31,7 @@ rule prepare:
         "results/{dataset}/frames/{frame_list}.h5",
     params:
         config=CONFIG_FILE,
-        spec=lambda wc: prepare_params(dataset_spec(config, wc.dataset), wc.frame_list),
+        spec=frame_store_params,
         code=source_hash("prepare"),
     log:
         "results/{dataset}/logs/prepare_{frame_list}.log",
