@@ -267,8 +267,7 @@ def prepare_params(spec: DatasetSpec, list_name: str) -> dict[str, Any]:
     """What the frame store of one frame list is made from, as the `prepare` job's param: a palette colour,
     `synth.workers` or another height's list reruns no `prepare` job (the synthetic data's own options rerun
     `synth`, whose manifest is `prepare`'s input). For data of your own, the files the list names stand in for
-    the root (`listed_files_stamp`): an image or label edited in place re-prepares its store, a data set moved
-    with its files' times kept does not."""
+    the root (`listed_files_stamp`): an image or label edited in place re-prepares its store."""
     lists = {frame_list.name: frame_list for frame_list in spec.frame_lists()}
     if list_name not in lists:
         raise ConfigError(f"data set {spec.name!r} has no frame list {list_name!r}",
@@ -277,6 +276,14 @@ def prepare_params(spec: DatasetSpec, list_name: str) -> dict[str, Any]:
         "files": listed_files_stamp(spec, lists[list_name])}
     return {"layout": spec.layout, **made_from, "classes": list(spec.classes), "ignore_index": spec.ignore_index,
             "resolution": list(spec.resolution), "list": dataclasses.asdict(lists[list_name])}
+
+
+def raw_data_stamps(spec: DatasetSpec) -> dict[str, str]:
+    """`listed_files_stamp` of every frame list of a data set of your own (the `inspect` job's param: its
+    montage and class shares read every list's files); none for generated data, which reruns with `synth`."""
+    if "synth" in spec.extra:
+        return {}
+    return {frame_list.name: listed_files_stamp(spec, frame_list) for frame_list in spec.frame_lists()}
 
 
 def listed_files_stamp(spec: DatasetSpec, frame_list: FrameList) -> str:

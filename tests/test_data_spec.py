@@ -32,11 +32,15 @@ def test_duplicate_heights_are_rejected(tmp_path: Path) -> None:
 def test_a_frame_list_of_two_heights_or_of_a_height_and_the_test_is_rejected(tmp_path: Path) -> None:
     config = _entry(tmp_path, [(1, "car00"), (2, "uav02"), (3, "uav03")])
     config["datasets"]["fixture"]["heights"][2]["train"] = "uav02.csv"
-    with pytest.raises(ConfigError, match=r"give the frame list 'uav02' to 2 m and 3 m.*a list of its own frames"):
+    with pytest.raises(ConfigError, match=r"give the frame list uav02.csv to 2 m and 3 m.*a list of its own frames"):
+        dataset_spec(config, "fixture")
+    config = _entry(tmp_path, [(1, "car00"), (2, "uav02"), (3, "uav03")])
+    config["datasets"]["fixture"]["heights"][2]["train"] = {"csv": "./uav02.csv", "name": "another"}
+    with pytest.raises(ConfigError, match=r"give the frame list uav02.csv to 2 m and 3 m"):
         dataset_spec(config, "fixture")
     config = _entry(tmp_path, [(1, "car00"), (2, "uav02"), (3, "uav03")])
     config["datasets"]["fixture"]["test"] = {"csv": "uav03.csv"}
-    with pytest.raises(ConfigError, match=r"test is the frame list 'uav03', as the 3 m height's"):
+    with pytest.raises(ConfigError, match=r"test is the frame list uav03.csv, as the 3 m height's"):
         dataset_spec(config, "fixture")
 
 
@@ -47,6 +51,8 @@ def test_a_list_path_is_kept_as_written_and_a_sequence_name_gets_csv(tmp_path: P
     spec = dataset_spec(config, "fixture")
     assert [h.train.csv for h in spec.flight] == ["lists/H02.CSV", "lists/uav03.csv"]
     assert [h.train.name for h in spec.flight] == ["H02", "uav03"]
+    dotted = dataset_spec(_entry(tmp_path, [(1, "car00"), (2.5, "uav2.5"), (3, "uav3.0")]), "fixture")
+    assert [(h.train.csv, h.train.name) for h in dotted.flight] == [("uav2.5.csv", "uav2.5"), ("uav3.0.csv", "uav3.0")]
 
 
 def test_out_of_order_heights_are_rejected(tmp_path: Path) -> None:

@@ -504,13 +504,13 @@ def test_a_missing_frame_list_stops_the_workflow_and_keeps_the_store_made_from_i
 @pytest.mark.slow
 def test_a_label_edited_in_place_re_prepares_its_store_alone(tmp_path: Path) -> None:
     """The list's CSV unchanged, one label file it names rewritten with another class: that store is stale, so
-    its `prepare` job (and what reads it) reruns and the other stores stay; a listed image gone stops the
-    planning, naming it, with the finished store kept."""
+    its `prepare` job (and what reads it, the data summary too) reruns and the other stores stay; a listed image
+    gone stops the planning, naming it, with the finished store kept."""
     data = make_airsim_fixture(tmp_path / "mine", heights=(1, 2, 3), frames=2, size=(24, 40))
     entry = fixture_config(data, "airsim", heights=(1, 2, 3), resolution=(24, 40))["datasets"]["fixture"]
     write_workflow_config(tmp_path, datasets={"mine": entry})
     stores = {name: tmp_path / f"results/mine/frames/{name}.h5" for name in ("car00", "uav02", "uav03")}
-    targets = [str(store.relative_to(tmp_path)) for store in stores.values()]
+    targets = [str(store.relative_to(tmp_path)) for store in stores.values()] + ["results/mine/inspect/summary.json"]
     snakemake(tmp_path, *targets)
     assert "Nothing to be done" in snakemake(tmp_path, "-n", *targets).stdout
     label = data / "uav02/semantic/000000.png"
@@ -519,6 +519,7 @@ def test_a_label_edited_in_place_re_prepares_its_store_alone(tmp_path: Path) -> 
     Image.fromarray(pixels).save(label)
     planned = snakemake(tmp_path, "-n", *targets).stdout
     assert re.findall(r"frame_list=(\w+)", planned) == ["uav02"], planned[-3000:]
+    assert sorted(re.findall(r"^rule (\w+):", planned, re.M)) == ["inspect", "prepare"], planned[-3000:]
     made = stores["uav03"].stat().st_mtime_ns
     (data / "uav03/images/000001.png").unlink()
     result = snakemake(tmp_path, *targets, check=False)

@@ -329,10 +329,9 @@ def test_every_rule_that_runs_a_model_takes_a_model_job_which_the_local_profile_
 
 def test_a_frame_stores_param_holds_only_what_the_store_is_made_from(tmp_path: Path) -> None:
     """A palette colour or another height's list reruns no prepare job; the resolution does, and so does a file
-    the list names edited in place, but not the data set moved with its files' times kept (synth.workers, which
-    reruns no synth job either, in the synthetic data's param test below)."""
+    the list names edited in place (synth.workers, which reruns no synth job either, in the synthetic data's
+    param test below)."""
     import os
-    import shutil
 
     from fixtures import make_airsim_fixture
 
@@ -349,8 +348,6 @@ def test_a_frame_stores_param_holds_only_what_the_store_is_made_from(tmp_path: P
     assert prepare_params(dataset_spec({"datasets": {"fixture": recoloured}}, "fixture"), "uav02") == before
     resized = {**entry, "resolution": [16, 24]}
     assert prepare_params(dataset_spec({"datasets": {"fixture": resized}}, "fixture"), "uav02") != before
-    moved = {**entry, "root": str(shutil.copytree(tmp_path / "data", tmp_path / "moved"))}  # copy2: times kept
-    assert prepare_params(dataset_spec({"datasets": {"fixture": moved}}, "fixture"), "uav02") == before
     label = tmp_path / "data/uav02/semantic/000001.png"
     os.utime(label, ns=(label.stat().st_atime_ns, label.stat().st_mtime_ns + 1))  # rewritten in place
     edited = prepare_params(dataset_spec(config, "fixture"), "uav02")

@@ -168,7 +168,8 @@ def _separator_hint(cell: str) -> str:
 def _resolve(listed: str, bases: list[Path], csv_file: Path, number: int, kind: str) -> Path:
     """The existing file a listed path names under the base folders (a path written with backslashes, as on
     Windows, with slashes too; one with a leading slash also under the bases, as the public code joins them as
-    text); a relative one that names a file under two of them is an error, not the first one's."""
+    text); a path that names files under two of them is an error, not the first one's (an absolute path that
+    is a file is that file)."""
     form = listed.replace("\\", "/")  # the slash form (the same where the row has no backslash)
     absolute = Path(form).is_absolute()
     candidates = [Path(listed)] if Path(listed).is_absolute() else [base / listed for base in bases]
@@ -176,7 +177,9 @@ def _resolve(listed: str, bases: list[Path], csv_file: Path, number: int, kind: 
         candidates += [Path(form)] if absolute and form != listed else []
         candidates += [base / form.lstrip("/") for base in bases]
     found = [candidate for candidate in dict.fromkeys(candidates) if candidate.is_file()]
-    if len({candidate.resolve() for candidate in found}) > 1 and not absolute:  # which one did the row mean?
+    if absolute and found and found[0] in (Path(listed), Path(form)):  # the absolute path itself: as written
+        return found[0]
+    if len(found) > 1 and len({candidate.resolve() for candidate in found}) > 1:  # which one did the row mean?
         raise DataError(f"row {number}: {kind} file {listed!r} is found under more than one folder: "
                         f"{', '.join(map(str, found))}", path=csv_file,
                         fix="write the row so that it names one file (relative to the data set root, or to the "

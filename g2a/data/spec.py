@@ -7,6 +7,7 @@ overridden per height in the config, so users with their own captures write one 
 from __future__ import annotations
 
 import dataclasses
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -100,7 +101,7 @@ class DatasetSpec:
 
 
 def _list(name_or_csv: str, labelled: bool, base: str = "") -> FrameList:
-    """A list named by its sequence (`<name>.csv`) or by its CSV path, kept as written where it has a suffix."""
+    """A list by its CSV path, kept as written where it has a suffix (`.csv` added where it has none)."""
     csv = name_or_csv if Path(name_or_csv).suffix else f"{name_or_csv}.csv"
     return FrameList(name=Path(csv).stem, csv=csv, labelled=labelled, base=base)
 
@@ -110,11 +111,11 @@ def _default_lists(layout: str, sequence: str, is_ground: bool) -> tuple[FrameLi
     if layout == "airsim":
         # AirSim-Drone labels every frame: one two-column list per sequence serves training and evaluation;
         # the public code reads its rows relative to the sequence folder (the root is tried first).
-        listed = _list(sequence, labelled=True, base=sequence)
+        listed = _list(f"{sequence}.csv", labelled=True, base=sequence)  # a sequence name may hold a dot
         return listed, (None if is_ground else listed)
     if is_ground:  # AIRs-Street: 117 labelled ground frames
-        return _list(f"{sequence}_labeled", labelled=True), None
-    return _list(sequence, labelled=False), _list(f"{sequence}_test_gt", labelled=True)
+        return _list(f"{sequence}_labeled.csv", labelled=True), None
+    return _list(f"{sequence}.csv", labelled=False), _list(f"{sequence}_test_gt.csv", labelled=True)
 
 
 # what a list the config names takes, for a role the layout has no list of (an eval list of the ground view)
@@ -178,8 +179,9 @@ def dataset_from_config(name: str, entry: dict[str, Any], base_dir: str | Path =
         if not test.labelled:
             raise ConfigError(f"{where}.test is a list without labels: nothing to score against",
                               fix="point test at a labelled list, or set test: null")
-        if at := [f"{h.height:g} m" for h in heights if test.name in {fl.name for fl in (h.train, h.eval) if fl}]:
-            raise ConfigError(f"{where}.test is the frame list {test.name!r}, as the {at[0]} height's: the test "
+        if at := [f"{h.height:g} m" for h in heights if _csv_key(test) in {_csv_key(fl) for fl in (h.train, h.eval)
+                                                                            if fl}]:
+            raise ConfigError(f"{where}.test is the frame list {_csv_key(test)}, as the {at[0]} height's: the test "
                               "sequence is frames no model trained on", fix="point test at a list of its own")
         if test.name in {h.sequence for h in heights}:
             raise ConfigError(f"{where}.test is named {test.name!r}, as a height's sequence is: both would be one "
@@ -196,6 +198,11 @@ def dataset_from_config(name: str, entry: dict[str, Any], base_dir: str | Path =
 
 
 _KNOWN_KEYS = {"layout", "root", "classes", "palette", "ignore_index", "heights", "test", "resolution"}
+
+
+def _csv_key(fl: FrameList) -> str:
+    """A list's CSV file as one string whatever the spelling (`a/../b.csv`, `./b.csv`): which file it is."""
+    return os.path.normpath(fl.csv)
 
 
 def _check_heights(heights: list[HeightSpec], where: str) -> None:
@@ -216,12 +223,12 @@ def _check_heights(heights: list[HeightSpec], where: str) -> None:
         )
     owners: dict[str, float] = {}
     for h in heights:  # one height's train and eval lists may be one (AirSim-Drone labels every frame)
-        for name in {fl.name for fl in (h.train, h.eval) if fl is not None}:
-            if name in owners:
+        for csv in {_csv_key(fl) for fl in (h.train, h.eval) if fl is not None}:
+            if csv in owners:
                 raise ConfigError(
-                    f"{where}.heights give the frame list {name!r} to {owners[name]:g} m and {h.height:g} m: a list's "
+                    f"{where}.heights give the frame list {csv} to {owners[csv]:g} m and {h.height:g} m: a list's "
                     "frames are one height's view", fix="give each height a list of its own frames")
-            owners[name] = h.height
+            owners[csv] = h.height
     sequences = [h.sequence for h in heights]
     if shared := sorted({s for s in sequences if sequences.count(s) > 1}):
         at = ", ".join(f"{h.height:g} m" for h in heights if h.sequence == shared[0])

@@ -16,6 +16,7 @@ from g2a.workflow import (
     freeze_config,
     prepare_params,
     pseudolabel_args,
+    raw_data_stamps,
     stage_numbers_without_rules,
     synth_params,
     training_params,
@@ -133,6 +134,14 @@ def frame_store_params(wildcards):
     of your own data stops the planning here, naming it, before any finished store could be deleted."""
     try:
         return prepare_params(dataset_spec(config, wildcards.dataset), wildcards.frame_list)
+    except G2AError as error:
+        raise ValueError(str(error)) from None
+
+
+def raw_data_files(wildcards):
+    """The stamps of every file a data set of your own lists (g2a.workflow.raw_data_stamps), for `inspect`."""
+    try:
+        return raw_data_stamps(dataset_spec(config, wildcards.dataset))
     except G2AError as error:
         raise ValueError(str(error)) from None
 

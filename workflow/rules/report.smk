@@ -12,6 +12,7 @@ rule inspect:
         config=CONFIG_FILE,
         dataset=lambda wc: {key: value for key, value in config["datasets"][wc.dataset].items()
                             if key not in ("synth", "claims")},  # what inspect reads
+        files=raw_data_files,  # data of your own: an image or label edited in place redraws the montage
         code=source_hash("inspect"),
     log:
         "results/{dataset}/logs/inspect.log",
