@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ast
 import re
 from pathlib import Path
 from typing import Any
@@ -172,8 +173,11 @@ def test_pseudolabel_jobs_pass_every_option_so_a_chains_override_wins() -> None:
         "--confidence 0.9 --scales 1.0 1.25 --hflip")
 
 
-# what every command imports and no computed value depends on: errors, and how outputs are written and recorded;
-# and the planning a job's params hold (the config as loaded, the settings and options each rule passes)
+# what every command imports and no computed value depends on: errors, and how outputs are written and recorded
+# (io.py's sha256_arrays is a frame store's content hash, so `prepare` hashes io.py; no other kind computes with
+# it); and the planning a job's params hold (the config as loaded, the settings and options each rule passes;
+# config.dataset_spec's class names come from data/spec.py, which `prepare` hashes: an edit re-prepares the
+# stores and so reruns what reads them)
 GLUE = {"errors.py", "provenance.py", "io.py", "trace.py", "config.py", "workflow.py"}
 # each kind's command module, whose g2a imports (transitively) its RULE_SOURCES must hold, but for what the
 # module holds for another kind (evaluate.py scores label shards too); shard_quality's and the tables' modules
@@ -183,22 +187,42 @@ ENTRY_MODULES = {"synth": ("commands/synth.py", set()), "prepare": ("commands/pr
                  "train": ("commands/train.py", set()), "eval": ("commands/eval.py", {"data/shard.py"})}
 
 
-def _run_time_code(path: Path) -> str:
-    """A module's text less its `if TYPE_CHECKING:` blocks (imports for annotations run nothing)."""
-    return re.sub(r"^if TYPE_CHECKING:\n(?:(?:[ \t]+.*)?\n)*", "", path.read_text(), flags=re.M)
+def _run_time_imports(path: Path) -> set[str]:
+    """The g2a modules a module imports when it runs (in functions too; not in `if TYPE_CHECKING:` blocks):
+    `from g2a.x import y`, `import g2a.x` and `from g2a import x` (x a module) alike."""
+    imported: set[str] = set()
+
+    def visit(node: ast.AST) -> None:
+        if isinstance(node, ast.If) and isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING":
+            return
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "g2a":
+            imported.add(node.module)
+            imported.update(f"{node.module}.{alias.name}" for alias in node.names)  # kept where a module
+        elif isinstance(node, ast.Import):
+            imported.update(alias.name for alias in node.names if alias.name.split(".")[0] == "g2a")
+        for child in ast.iter_child_nodes(node):
+            visit(child)
+
+    visit(ast.parse(path.read_text()))
+    return imported
 
 
 def imported_sources(package: Path, module: str) -> set[str]:
-    """`module` and every g2a module it imports, in turn (imports inside functions too), as paths under g2a/."""
+    """`module` and every g2a module it imports, in turn, as paths under g2a/ (`_run_time_imports`)."""
     found, todo = set(), [module]
     while todo:
         current = todo.pop()
         if current in found or current in GLUE:
             continue
         found.add(current)
-        for name in re.findall(r"^\s*from (g2a(?:\.\w+)+) import", _run_time_code(package / current), re.M):
-            path = name.removeprefix("g2a.").replace(".", "/")
-            todo.append(f"{path}/__init__.py" if (package / path).is_dir() else f"{path}.py")
+        for name in _run_time_imports(package / current):
+            path = name.removeprefix("g2a").lstrip(".").replace(".", "/")
+            if not path:
+                continue
+            if (package / path).is_dir():
+                todo.append(f"{path}/__init__.py")
+            elif (package / f"{path}.py").is_file():
+                todo.append(f"{path}.py")
     return found
 
 
