@@ -158,10 +158,28 @@ def check_train_sections(config: dict[str, Any], source: str | Path = "config") 
         raise ConfigError(f"invalid config key {key}: {why}", path=source, fix=f"remove {key}")
     for key, where, settings in effective_train_sections(config):
         try:
-            stage_settings(settings)
+            built = stage_settings(settings)
         except ConfigError as error:
             message = re.sub(r"\btrain\.", f"{key}.", error.message)
             raise ConfigError(f"invalid config: {message}{where}", path=source, fix=error.fix) from None
+        unread = set(built.to_dict()) - set(built.decisive_dict()) - {"checkpoint_every"}
+        if given := sorted(unread & set(_given_settings(config, key))):
+            raise ConfigError(f"invalid config key {key}.{given[0]}: a stage with unlabelled_loss "
+                              f"{built.unlabelled_loss!r} never reads it{where}, so it would change nothing",
+                              path=source, fix=f"remove {key}.{given[0]}, or give the loss that reads it")
+
+
+def _given_settings(config: dict[str, Any], key: str) -> dict[str, Any]:
+    """The settings a section of its own gives (`stages.<i>`, `baselines.<method>`, a variant's or ablation's
+    `train`); none for `train` and `baselines.train`, which every stage or baseline shares."""
+    parts = key.split(".")
+    if parts[0] == "stages":
+        return (config.get("stages") or {}).get(parts[1]) or {}
+    if parts[0] == "baselines" and parts[1] != "train":
+        return (config.get("baselines") or {}).get(parts[1]) or {}
+    if parts[0] in ("variants", "ablations"):
+        return ((config.get(parts[0]) or {}).get(parts[1]) or {}).get("train") or {}
+    return {}
 
 
 def fixed_settings(config: dict[str, Any]) -> list[tuple[str, str]]:

@@ -353,6 +353,8 @@ BAD_CONFIGS = {  # name: (top-level changes, key the error must name, target)
     "data set folder missing": ({"default_datasets": ["airsim"]}, "data/airsim not found", None),
     "a seed of a variant's own": ({"variants": {"reseeded": {"train": {"seed": 3}}}}, "variants.reseeded.train.seed",
                                   None),
+    "a ClassMix threshold for MixView": ({"variants": {"sure": {"train": {"confidence": 0.9}}}},
+                                         "variants.sure.train.confidence", None),
 }
 
 
