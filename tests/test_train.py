@@ -355,3 +355,18 @@ def test_scale_changes_what_a_stage_trains_on(tmp_path: Path, monkeypatch: pytes
         ignored[name] = float(torch.cat([t.flatten() for t in supervised_targets]).eq(255).float().mean())
     assert ignored["plain"] == pytest.approx(2 / 32)
     assert 0.7 < ignored["scaled"] < 0.8, ignored
+
+
+def test_the_progress_bar_updates_a_log_file_every_30_s_and_a_terminal_every_second(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A stage of hours writes its bar into the job's log ~120 times an hour, not 3,600."""
+    import io
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    monkeypatch.setattr("sys.stderr", io.StringIO())
+    assert stage_module._bar_interval() == 30.0
+    monkeypatch.setattr("sys.stderr", Terminal())
+    assert stage_module._bar_interval() == 1.0

@@ -19,6 +19,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -222,7 +223,7 @@ def _loop(run: _Run, data: StageData, settings: StageSettings, job: StageJob, ke
     total = settings.iterations
     images_in_window, started = 0, time.perf_counter()
     bar = tqdm(total=total, initial=run.iteration, desc=job.checkpoint.stem, unit="it",
-               disable=not job.progress or not run.world.is_main, dynamic_ncols=True, mininterval=1.0)
+               disable=not job.progress or not run.world.is_main, dynamic_ncols=True, mininterval=_bar_interval())
     while run.iteration < total:
         t = run.iteration
         lr = poly_lr(settings.lr, t, total, settings.poly_power)
@@ -244,6 +245,12 @@ def _loop(run: _Run, data: StageData, settings: StageSettings, job: StageJob, ke
         if run.iteration % settings.checkpoint_every == 0 and run.iteration < total:
             _save_resumable(run, job, key)
     bar.close()
+
+
+def _bar_interval() -> float:
+    """Seconds between progress-bar updates: 1 on a terminal, 30 into a log file (a job's log keeps the bar's
+    loss and speed without an update a second over a stage of hours)."""
+    return 1.0 if sys.stderr.isatty() else 30.0
 
 
 def _save_resumable(run: _Run, job: StageJob, key: str) -> None:

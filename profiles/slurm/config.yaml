@@ -47,7 +47,13 @@ set-resources:
     runtime: 120                     # minutes; N_1 trains longest on the default (2,400 iterations); config/paper.yaml: 75,000 each
   train_baseline: {<<: *gpu_job, runtime: 240}
   # pseudo-labelling and evaluation: CPU only (inference over a few hundred frames: the synthetic default's;
-  # the real AirSim-Drone evaluates about 10,000 frames at 216x384: raise runtime, or give these a GPU too)
+  # the real AirSim-Drone evaluates about 10,000 frames at 216x384: raise runtime, or give these a GPU too).
+  # With config/paper.yaml (ResNet-101, 75,000 iterations a stage) on a GPU cluster, replace the four lines
+  # below by a GPU each and longer limits, and raise train_*'s runtime (or let jobs resume: README):
+  #   pseudolabel_*: &infer_job {<<: *gpu_job, runtime: 90}
+  #   pseudolabel_by_ground_only: *infer_job
+  #   eval_*: *infer_job
+  #   eval_baseline: *infer_job
   pseudolabel_*: &cpu_job
     mem_mb: 4000
     runtime: 30
