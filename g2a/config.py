@@ -158,28 +158,49 @@ def check_train_sections(config: dict[str, Any], source: str | Path = "config") 
         raise ConfigError(f"invalid config key {key}: {why}", path=source, fix=f"remove {key}")
     for key, where, settings in effective_train_sections(config):
         try:
-            built = stage_settings(settings)
+            stage_settings(settings)
         except ConfigError as error:
             message = re.sub(r"\btrain\.", f"{key}.", error.message)
             raise ConfigError(f"invalid config: {message}{where}", path=source, fix=error.fix) from None
-        unread = set(built.to_dict()) - set(built.decisive_dict()) - {"checkpoint_every"}
-        if given := sorted(unread & set(_given_settings(config, key))):
-            raise ConfigError(f"invalid config key {key}.{given[0]}: a stage with unlabelled_loss "
-                              f"{built.unlabelled_loss!r} never reads it{where}, so it would change nothing",
-                              path=source, fix=f"remove {key}.{given[0]}, or give the loss that reads it")
+    if unread := unread_settings(config):
+        key, why = unread[0]
+        raise ConfigError(f"invalid config key {key}: {why}, and no stage it applies to has one, so it would "
+                          "change nothing", path=source, fix=f"remove {key}, or give the section what reads it")
 
 
-def _given_settings(config: dict[str, Any], key: str) -> dict[str, Any]:
-    """The settings a section of its own gives (`stages.<i>`, `baselines.<method>`, a variant's or ablation's
-    `train`); none for `train` and `baselines.train`, which every stage or baseline shares."""
-    parts = key.split(".")
-    if parts[0] == "stages":
-        return (config.get("stages") or {}).get(parts[1]) or {}
-    if parts[0] == "baselines" and parts[1] != "train":
-        return (config.get("baselines") or {}).get(parts[1]) or {}
-    if parts[0] in ("variants", "ablations"):
-        return ((config.get(parts[0]) or {}).get(parts[1]) or {}).get("train") or {}
-    return {}
+# who reads each setting a stage may leave unread (g2a.train.settings.StageSettings.decisive_dict)
+_READ_BY = {"batch_unlabelled": "only a stage with an unlabelled loss reads it",
+            "confidence": "only ClassMix reads it (pseudo-labels have pseudolabel.confidence)",
+            "ema_decay": "only an EMA teacher reads it (ClassMix's, or MixView's with mixview_teacher: ema)",
+            "mixview_teacher": "only MixView reads it"}
+
+
+def unread_settings(config: dict[str, Any]) -> list[tuple[str, str]]:
+    """(key, why) of each setting a section of its own gives (`stages.<i>`, `baselines.<method>`, a variant's or
+    ablation's `train`) that no stage it applies to reads: stage i of the chain and of every variant and
+    ablation, each stage of a variant or ablation, the baseline. `train:` and `baselines.train` are shared
+    defaults, never refused."""
+    from g2a.train.settings import stage_settings
+    from g2a.workflow import baseline_settings_dict, stage_settings_dict
+
+    def read(builds: list[dict[str, Any]]) -> set[str]:
+        return set().union(*(stage_settings(settings).decisive_dict() for settings in builds))
+
+    stages = {str(i): entry or {} for i, entry in (config.get("stages") or {}).items()}
+    chains = [((config.get(group) or {}).get(name) or {}).get("train") or {}
+              for group in ("variants", "ablations") for name in config.get(group) or {}]
+    later = sorted({2, *(int(i) for i in stages if int(i) > 2)})
+    sections = [(f"stages.{i}", given, [stage_settings_dict(config, int(i))] + (
+                 [{**stage_settings_dict(config, int(i)), **train} for train in chains] if int(i) > 1 else []))
+                for i, given in stages.items()]
+    sections += [(f"{group}.{name}.train", train, [{**stage_settings_dict(config, i), **train} for i in later])
+                 for group in ("variants", "ablations") for name, entry in (config.get(group) or {}).items()
+                 if (train := (entry or {}).get("train") or {})]
+    baselines = config.get("baselines") or {}
+    sections += [(f"baselines.{method}", given, [baseline_settings_dict(config, method)])
+                 for method, given in baselines.items() if method != "train" and given]
+    return [(f"{key}.{setting}", _READ_BY[setting]) for key, given, builds in sections
+            for setting in sorted(set(given) & set(_READ_BY) - read(builds))]
 
 
 def fixed_settings(config: dict[str, Any]) -> list[tuple[str, str]]:

@@ -100,6 +100,11 @@ def test_a_row_naming_a_file_under_the_root_and_under_the_base_is_refused(airsim
                                         r"folder: .*images/000001.png, .*test/images/000001.png") as info:
         read_frame_list(airsim_spec, fl)
     assert info.value.path == airsim_root / "lists/extra.csv" and "base: folder" in info.value.fix
+    # written with a leading slash, as the public code joins it as text: not a file itself, so the same choice
+    assert not Path("/images/000001.png").exists()
+    write_csv(airsim_root / "lists/extra.csv", [("/images/000001.png", "semantic/000001.png")])
+    with pytest.raises(DataError, match=r"image file '/images/000001.png' is found under more than one folder"):
+        read_frame_list(airsim_spec, fl)
 
 
 def test_airs_lists(airs_spec: DatasetSpec, airs_root: Path) -> None:

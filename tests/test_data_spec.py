@@ -31,16 +31,18 @@ def test_duplicate_heights_are_rejected(tmp_path: Path) -> None:
 
 def test_a_frame_list_of_two_heights_or_of_a_height_and_the_test_is_rejected(tmp_path: Path) -> None:
     config = _entry(tmp_path, [(1, "car00"), (2, "uav02"), (3, "uav03")])
-    config["datasets"]["fixture"]["heights"][2]["train"] = "uav02.csv"
-    with pytest.raises(ConfigError, match=r"give the frame list uav02.csv to 2 m and 3 m.*a list of its own frames"):
+    config["datasets"]["fixture"]["heights"][2]["train"] = {"csv": "uav02.csv", "base": "uav02"}
+    with pytest.raises(ConfigError, match=r"give the frame list uav02.csv \(rows under uav02/\) to 2 m and 3 m.*"
+                                          r"a list of its own frames"):
         dataset_spec(config, "fixture")
     config = _entry(tmp_path, [(1, "car00"), (2, "uav02"), (3, "uav03")])
-    config["datasets"]["fixture"]["heights"][2]["train"] = {"csv": "./uav02.csv", "name": "another"}
-    with pytest.raises(ConfigError, match=r"give the frame list uav02.csv to 2 m and 3 m"):
+    config["datasets"]["fixture"]["heights"][2]["train"] = {"csv": "./uav02.csv", "name": "another", "base": "uav02"}
+    with pytest.raises(ConfigError, match=r"give the frame list uav02.csv \(rows under uav02/\) to 2 m and 3 m"):
         dataset_spec(config, "fixture")
     config = _entry(tmp_path, [(1, "car00"), (2, "uav02"), (3, "uav03")])
-    config["datasets"]["fixture"]["test"] = {"csv": "uav03.csv"}
-    with pytest.raises(ConfigError, match=r"test is the frame list uav03.csv, as the 3 m height's"):
+    config["datasets"]["fixture"]["test"] = {"csv": "uav03.csv", "base": "uav03"}
+    with pytest.raises(ConfigError, match=r"test is the frame list uav03.csv \(rows under uav03/\), as the 3 m "
+                                          r"height's"):
         dataset_spec(config, "fixture")
 
 

@@ -406,9 +406,19 @@ def test_the_workflow_trains_a_stage_keyed_by_a_bare_number_with_its_override(tm
 
 
 def test_each_train_section_is_checked_as_the_jobs_it_configures_would_build_it() -> None:
-    """N_1 trains supervised, so it needs no unlabelled batch; a later stage and a baseline are refused by key."""
+    """N_1 trains supervised, so it reads no unlabelled batch: one given it is refused as doing nothing (unless
+    a variant's loss at that stage would read it); a later stage and a baseline are refused by key."""
     base = base_config()
-    check_config({**base, "stages": {"1": {"batch_unlabelled": 0}}})
+    with pytest.raises(ConfigError, match=r"stages\.1\.batch_unlabelled: only a stage with an unlabelled loss"):
+        check_config({**base, "stages": {"1": {"batch_unlabelled": 2}}})
+    # a stage's setting that only a variant's stages read, and a variant's that only some of its stages read
+    check_config({**base, "stages": {"3": {"ema_decay": 0.995}},
+                  "variants": {"ema_teacher": {"train": {"mixview_teacher": "ema"}}}})
+    check_config({**base, "train": {**base["train"], "unlabelled_loss": "classmix"},
+                  "stages": {"3": {"unlabelled_loss": "mixview"}},
+                  "variants": {"sure": {"train": {"confidence": 0.9}}}})
+    with pytest.raises(ConfigError, match=r"stages\.3\.ema_decay: only an EMA teacher reads it"):
+        check_config({**base, "variants": {}, "stages": {3: {"ema_decay": 0.995}}})  # 3: as 3 in YAML
     with pytest.raises(ConfigError, match=r"stages\.3\.batch_unlabelled must be at least 1"):
         check_config({**base, "stages": {"3": {"batch_unlabelled": 0}}})
     with pytest.raises(ConfigError, match=r"baselines\.train\.lr must be positive"):

@@ -107,7 +107,7 @@ def test_samples_are_mixed_independently():
         chosen = classes_of(y_unl[b][mask[b]])
         assert len(chosen) == (b + 2) // 2 and chosen <= classes_of(y_unl[b])
         assert torch.equal(torch.isin(y_unl[b], torch.tensor(sorted(chosen))), mask[b])
-    same = y_unl % 4  # every sample 4 classes: a batch-wide choice would pick one pair for all
+    same = random_batch(8, batch=6)[3] % 4  # every sample 4 classes: a batch-wide choice would pick one pair for all
     same_mask = class_mix_mask(same, IGNORE, generator(9))
     assert len({frozenset(classes_of(same[b][same_mask[b]])) for b in range(6)}) > 1
     assert torch.equal(full[1][~mask], y_lab[~mask])

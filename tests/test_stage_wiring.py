@@ -54,18 +54,20 @@ def test_mixview_mixes_the_online_prediction_of_x_i_onto_the_labelled_batch_and_
     target is the mixed labels."""
     torch.set_num_threads(1)
     monkeypatch.setattr(stage_module, "_predict", striped_teacher)
-    predicts, mixes, forwards, losses = [], [], [], []
+    predicts, mixes, forwards, losses, drawn = [], [], [], [], []
     for name, calls in (("_predict", predicts), ("mixview", mixes), ("forward_padded", forwards),
-                        ("cross_entropy", losses)):
+                        ("cross_entropy", losses), ("_unlabelled_batch", drawn)):
         _record(monkeypatch, name, calls)
     settings = StageSettings(**{**SETTINGS, "iterations": 2}, unlabelled_loss="mixview")
     train_stage(_data(), settings, MODEL, _job(tmp_path, "wiring"), CPU)
-    assert len(predicts) == len(mixes) == 2 and len(losses) == 4
+    assert len(predicts) == len(mixes) == len(drawn) == 2 and len(losses) == 4
     training_passes = [args[1] for args, _ in forwards]  # [2 labelled, 2 mixed]
     assert [len(batch) for batch in training_passes] == [4, 4]
     for t in range(2):
         x_unl_seen, online = predicts[t][0][1], predicts[t][1]
         (x_lab, y_lab, x_unl, y_online, _, _), (x_mix, y_mix) = mixes[t][0], mixes[t][1]
+        assert torch.equal(x_unl, drawn[t][1]), "x_i is not the unlabelled batch"
+        assert predicts[t][0][0] is forwards[t][0][0], "ỹ_i is not the online model's (mixview_teacher: online)"
         assert torch.equal(x_unl, x_unl_seen) and torch.equal(y_online, online.argmax(dim=1))
         mask = torch.isin(y_online, torch.unique(y_online[(y_mix == y_online) & (y_mix != y_lab)]))
         assert mask.any() and not mask.all()  # a mix of the two
@@ -92,8 +94,12 @@ def test_classmix_mixes_its_two_batches_by_the_teachers_classes_of_the_first(
     y_b outside, before the strong augmentation; the loss's target is that mix."""
     torch.set_num_threads(1)
 
-    monkeypatch.setattr(stage_module, "_predict", striped_teacher)
-    masks, jittered, losses = [], [], []
+    labellers: list[torch.nn.Module] = []
+    monkeypatch.setattr(stage_module, "_predict",
+                        lambda model, images, precision: (labellers.append(model), striped_teacher(
+                            model, images, precision))[1])
+    masks, jittered, losses, forwards = [], [], [], []
+    _record(monkeypatch, "forward_padded", forwards)
     _record(monkeypatch, "class_mix_mask", masks)
     _record(monkeypatch, "color_jitter", jittered)
     _record(monkeypatch, "cross_entropy", losses)
@@ -108,7 +114,10 @@ def test_classmix_mixes_its_two_batches_by_the_teachers_classes_of_the_first(
     monkeypatch.setattr(stage_module, "_unlabelled_batch", recording_batch)
     settings = StageSettings(**{**SETTINGS, "iterations": 2}, unlabelled_loss="classmix")
     train_stage(_data(), settings, MODEL, _job(tmp_path, "classmix_wiring"), CPU)
-    assert len(drawn) == 4 and len(masks) == 2
+    assert len(drawn) == 4 and len(masks) == 2 and len(labellers) == 4
+    student = forwards[0][0][0]
+    assert all(model is not student and not any(p.requires_grad for p in model.parameters()) for model in labellers)
+    assert len({id(model) for model in labellers}) == 1, "one teacher labels both batches"
     for t in range(2):
         x_a, x_b = drawn[2 * t], drawn[2 * t + 1]
         y_a, y_b = striped_teacher(None, x_a, None).argmax(1), striped_teacher(None, x_b, None).argmax(1)
@@ -134,11 +143,11 @@ def test_the_loop_sets_the_poly_learning_rate_and_the_ema_decay_of_each_step(
     monkeypatch.setattr(stage_module, "_update_teacher",
                         lambda teacher, student, decay: (decays.append(decay), real_update(teacher, student, decay)))
     settings = StageSettings(**{**SETTINGS, "iterations": 4, "lr": 0.2}, unlabelled_loss="mixview",
-                             mixview_teacher="ema")
+                             mixview_teacher="ema", ema_decay=0.6)
     job = _job(tmp_path, "schedules")
     train_stage(_data(), settings, MODEL, job, CPU)
     assert decays == pytest.approx([ema_decay(t, settings.ema_decay) for t in range(4)])
-    assert decays[:3] == pytest.approx([0.0, 0.5, 2 / 3])
+    assert decays == pytest.approx([0.0, 0.5, 0.6, 0.6])  # min(1 − 1/(t + 1), ema_decay)
     assert rates == pytest.approx([poly_lr(0.2, t, 4, settings.poly_power) for t in range(4)])
     assert rates[0] == pytest.approx(0.2) and rates[3] < rates[2] < rates[1] < rates[0]
     (last,) = [row for row in read_curve(job.curve) if int(row["iteration"]) == 4]

@@ -201,8 +201,9 @@ _KNOWN_KEYS = {"layout", "root", "classes", "palette", "ignore_index", "heights"
 
 
 def _csv_key(fl: FrameList) -> str:
-    """A list's CSV file as one string whatever the spelling (`a/../b.csv`, `./b.csv`): which file it is."""
-    return os.path.normpath(fl.csv)
+    """A list's CSV file and the folder its rows are read under, whatever the spelling (`a/../b.csv`,
+    `./b.csv`): which frames it names."""
+    return os.path.normpath(fl.csv) + (f" (rows under {os.path.normpath(fl.base)}/)" if fl.base else "")
 
 
 def _check_heights(heights: list[HeightSpec], where: str) -> None:

@@ -223,7 +223,8 @@ def _loop(run: _Run, data: StageData, settings: StageSettings, job: StageJob, ke
     total = settings.iterations
     images_in_window, started = 0, time.perf_counter()
     bar = tqdm(total=total, initial=run.iteration, desc=job.checkpoint.stem, unit="it",
-               disable=not job.progress or not run.world.is_main, dynamic_ncols=True, mininterval=_bar_interval())
+               disable=not job.progress or not run.world.is_main, dynamic_ncols=True, mininterval=_bar_interval(),
+               maxinterval=_bar_interval())
     while run.iteration < total:
         t = run.iteration
         lr = poly_lr(settings.lr, t, total, settings.poly_power)
@@ -239,7 +240,7 @@ def _loop(run: _Run, data: StageData, settings: StageSettings, job: StageJob, ke
             window, images_in_window = _over_ranks(run.window, images_in_window, run.world)
             row = _curve_row(run.iteration, window, weight, lr, images_in_window / elapsed, run)
             run.curve.append(row)
-            bar.set_postfix(loss=f"{row['loss']:.3f}", img_s=f"{row['images_per_s']:.1f}")
+            bar.set_postfix(loss=f"{row['loss']:.3f}", img_s=f"{row['images_per_s']:.1f}", refresh=False)
             run.window, images_in_window, started = [], 0, time.perf_counter()
         bar.update(1)
         if run.iteration % settings.checkpoint_every == 0 and run.iteration < total:

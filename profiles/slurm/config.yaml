@@ -48,7 +48,7 @@ set-resources:
   train_baseline: {<<: *gpu_job, runtime: 240}
   # pseudo-labelling and evaluation: CPU only (inference over a few hundred frames: the synthetic default's;
   # the real AirSim-Drone evaluates about 10,000 frames at 216x384: raise runtime, or give these a GPU too).
-  # With config/paper.yaml (ResNet-101, 75,000 iterations a stage) on a GPU cluster, replace the four lines
+  # With config/paper.yaml (ResNet-101, 75,000 iterations a stage) on a GPU cluster, replace the four entries
   # below by a GPU each and longer limits, and raise train_*'s runtime (or let jobs resume: README):
   #   pseudolabel_*: &infer_job {<<: *gpu_job, runtime: 90}
   #   pseudolabel_by_ground_only: *infer_job
