@@ -1,11 +1,11 @@
 """Read the CSV frame lists of the AirSim-Drone and AIRs-Street layouts into FrameRefs.
 
 A list has no header and one row per frame: the image path, then (for a labelled list) the label path.
-A path is looked for under the data set root, then under the list's `base` folder, then beside the list:
-the AirSim-Drone lists `car00.csv`, `uavXX.csv` lie at the root, but the public code reads their rows as
+A path is looked for under the data set root, under the list's `base` folder and beside the list (one that
+names files in two of them is an error naming both, not the first one's): the AirSim-Drone lists `car00.csv`, `uavXX.csv` lie at the root, but the public code reads their rows as
 relative to the sequence folder (`car00/`, `uavXX/`: the layout's default `base`), and its test list's
-rows as relative to `test/`. An absolute path is tried as it is, then under those folders (the public code
-joins paths as text); a row written with backslashes is tried with slashes too. The test list, not found where the config
+rows as relative to `test/`. An absolute path that is a file is that file, else it is looked for under those
+folders (the public code joins paths as text); a row written with backslashes is tried with slashes too. The test list, not found where the config
 puts it, is looked for at the root by its file name (the public code reads it as `uav_test2.csv` there).
 """
 
