@@ -3,7 +3,7 @@
 # target has been rerun at the current default, when the README can include results/synth/paper/ instead):
 #   bash docs/make_tables.sh               # the current default (N_1 2,400 iterations, 300 a stage): the
 #     three-seed main table, test sequence and claims, each seed's main table, `make run`'s table and plot, the
-#     paper target's per-class, progression, pseudo-label quality and qualitative files, claim 4's ablations
+#     paper target's per-class, progression, pseudo-label quality, adaptability and qualitative files, claim 4's ablations
 #     (seed 0, those that ran), the job times -> docs/default/
 #   bash docs/make_tables.sh ablations_seed S [OUT]   # claim 4's ablations that ran on seed S beside S's
 #     Ground-only and Ours, their claims and job times -> OUT (default docs/default)/
@@ -180,18 +180,19 @@ if [[ ${1:-default} == default ]]; then
   mkdir -p "$out"
   cp "$R/report/miou_table.md" "$R/report/miou_vs_height.png" "$out/"   # `make run`'s table and plot
   # the paper target's one-seed tables and figures (snakemake results/synth/paper/<file>)
-  cp "$R"/paper/{per_class.md,progression.md,progression.png,pseudolabel_quality.md,qualitative.png} "$out/"
+  cp "$R"/paper/{per_class.md,progression.md,progression.png,pseudolabel_quality.md,qualitative.png,adaptability.md,adaptability.png} "$out/"
   seeds_tables "$out" three_seeds 0 1 2
   ablation_tables "$out"
   variants=()
   seed_tables "$out" 0 1 2
-  targets+=(results/synth/paper/{per_class.md,progression.md,pseudolabel_quality.md,qualitative.png})
+  targets+=(results/synth/paper/{per_class.md,progression.md,pseudolabel_quality.md,qualitative.png,adaptability.md})
   mapfile -t overlay < <(overlay_args "${variants[@]}")
   python benchmarks/job_times.py "${targets[@]}" --results-in "$RUNS" --markdown "$out/job_times.md" \
     "${overlay[@]}" > /dev/null
   python benchmarks/job_times.py results/synth/eval_N10.csv results/synth/report/miou_table.md \
     results/synth/inspect/montage.png --results-in "$RUNS" --markdown "$out/make_run_job_times.md" > /dev/null
   echo "wrote $out: miou_table, miou_vs_height, per_class, progression (+ plot), pseudolabel_quality, qualitative,"\
+       "adaptability (+ plot),"\
        "main_table_three_seeds (+ plot), generalisation_three_seeds, claims_three_seeds, main_table_seed{0,1,2},"\
        "ablations_seed0 (+ plot), ablations_per_height_seed0, claims_seed0, ablation_job_times,"\
        "job_times (all but the ablations), make_run_job_times"
