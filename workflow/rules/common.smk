@@ -96,14 +96,20 @@ shell.prefix(f"set -euo pipefail; export G2A_EFFECTIVE_CONFIG={shlex.quote(str(_
              f"G2A_CONFIG_SNAPSHOT={shlex.quote(str(_snapshot))} PATH=\"$PATH\":{shlex.quote(str(_BIN))}; ")
 
 
+def planned(build):
+    """`build()` while the workflow is planned: a G2AError (its message names the file or key and the fix)
+    raised as the ValueError an input or params function reports, without g2a's traceback."""
+    try:
+        return build()
+    except G2AError as error:
+        raise ValueError(str(error)) from None
+
+
 def chain_of(wildcards, name=None):
     """The Chain named by the job's wildcards (`chain`, or the folder of an eval CSV; default: ours)."""
     if name is None:
         name = wildcards.get("chain") or Chain.name_of_eval_dir(wildcards.get("eval_dir", ""))
-    try:
-        return Chain.from_config(dataset_spec(config, wildcards.dataset), RESULTS, config, name)
-    except G2AError as error:
-        raise ValueError(str(error)) from None
+    return planned(lambda: Chain.from_config(dataset_spec(config, wildcards.dataset), RESULTS, config, name))
 
 
 def check_raw_data(wildcards):
@@ -123,27 +129,19 @@ def check_raw_data(wildcards):
         )
     # your own data: the frame lists' CSVs (of the one list a prepare job makes), so an edited list reruns it
     list_name = getattr(wildcards, "frame_list", None)
-    try:  # a missing list stops here: as a missing input it would rerun prepare, deleting the finished store
-        return [str(path) for path in frame_list_csvs(dataset_spec(config, wildcards.dataset), list_name)]
-    except G2AError as error:
-        raise ValueError(str(error)) from None
+    # a missing list stops here: as a missing input it would rerun prepare, deleting the finished store
+    return [str(path) for path in planned(lambda: frame_list_csvs(dataset_spec(config, wildcards.dataset), list_name))]
 
 
 def frame_store_params(wildcards):
     """What a `prepare` job's frame store is made from (g2a.workflow.prepare_params); a bad row or a missing file
     of your own data stops the planning here, naming it, before any finished store could be deleted."""
-    try:
-        return prepare_params(dataset_spec(config, wildcards.dataset), wildcards.frame_list)
-    except G2AError as error:
-        raise ValueError(str(error)) from None
+    return planned(lambda: prepare_params(dataset_spec(config, wildcards.dataset), wildcards.frame_list))
 
 
 def raw_data_files(wildcards):
     """The stamps of every file a data set of your own lists (g2a.workflow.raw_data_stamps), for `inspect`."""
-    try:
-        return raw_data_stamps(dataset_spec(config, wildcards.dataset))
-    except G2AError as error:
-        raise ValueError(str(error)) from None
+    return planned(lambda: raw_data_stamps(dataset_spec(config, wildcards.dataset)))
 
 
 def weights_file(wildcards):
@@ -180,10 +178,8 @@ def producer_args(made_by):
 def baselines_of(wildcards):
     """The Baselines of a job's seed folder and height folder ({upto}: '' or 'upto<i>/', {bdir}: with baselines/)."""
     upto = wildcards.get("upto") or wildcards.get("bdir", "").removeprefix("baselines/")
-    try:
-        return Baselines.of_dirs(dataset_spec(config, wildcards.dataset), RESULTS, config, wildcards.replica, upto)
-    except G2AError as error:
-        raise ValueError(str(error)) from None
+    return planned(lambda: Baselines.of_dirs(dataset_spec(config, wildcards.dataset), RESULTS, config,
+                                             wildcards.replica, upto))
 
 
 def flight_height_index(wildcards):
@@ -194,10 +190,8 @@ def flight_height_index(wildcards):
 
 
 def paper_plan(wildcards):
-    try:
-        return PaperPlan(dataset_spec(config, wildcards.dataset), RESULTS, config)
-    except G2AError as error:
-        raise ValueError(str(error)) from None
+    """The paper target's plan of the data set: which runs each table reads (g2a.workflow.PaperPlan)."""
+    return planned(lambda: PaperPlan(dataset_spec(config, wildcards.dataset), RESULTS, config))
 
 
 def pair_args(flag, pairs):
