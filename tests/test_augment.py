@@ -62,9 +62,9 @@ def test_the_crop_sits_at_a_random_offset() -> None:
     """Over samples and seeds the 2x crop starts at more than one place (the offset is drawn, not 0)."""
     images, labels = _batch(batch=8)
     starts = set()
+    upsampled = torch.nn.functional.interpolate(images, scale_factor=2, mode="bilinear", align_corners=False)
     for seed in range(3):
         out_images, _ = random_scale(images, labels, (2.0, 2.0), IGNORE, torch.Generator().manual_seed(seed))
-        upsampled = torch.nn.functional.interpolate(images, scale_factor=2, mode="bilinear", align_corners=False)
         for k in range(images.shape[0]):
             starts |= {(y, x) for y in range(9) for x in range(13)
                        if torch.allclose(out_images[k], upsampled[k, :, y:y + 8, x:x + 12], atol=1e-6)}
